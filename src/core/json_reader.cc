@@ -1,0 +1,145 @@
+#include "core/json_reader.h"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "offroad/error.h"
+
+namespace offroad {
+
+namespace {
+std::string describe(const nlohmann::json& v) {
+  std::string s = v.dump();
+  if (s.size() > 40) s = s.substr(0, 37) + "...";
+  return s;
+}
+}  // namespace
+
+JsonField::JsonField(const nlohmann::json& value, std::string file, std::string path)
+    : value_(&value), file_(std::move(file)), path_(std::move(path)) {}
+
+void JsonField::fail(const std::string& message) const {
+  std::string where = file_;
+  if (!path_.empty()) where += (where.empty() ? "" : ": ") + path_;
+  throw InputError(where + ": " + message);
+}
+
+JsonField JsonField::operator[](std::string_view key) const {
+  if (!value_->is_object()) fail("expected an object, got " + describe(*value_));
+  auto it = value_->find(key);
+  if (it == value_->end()) fail("missing field \"" + std::string(key) + "\"");
+  return JsonField(*it, file_, path_.empty() ? std::string(key) : path_ + "." + std::string(key));
+}
+
+std::optional<JsonField> JsonField::find(std::string_view key) const {
+  if (!value_->is_object()) fail("expected an object, got " + describe(*value_));
+  auto it = value_->find(key);
+  if (it == value_->end()) return std::nullopt;
+  return JsonField(*it, file_, path_.empty() ? std::string(key) : path_ + "." + std::string(key));
+}
+
+bool JsonField::has(std::string_view key) const { return value_->is_object() && value_->contains(key); }
+
+JsonField JsonField::at(size_t index) const {
+  if (!value_->is_array()) fail("expected an array, got " + describe(*value_));
+  if (index >= value_->size()) fail("index " + std::to_string(index) + " out of range");
+  return JsonField((*value_)[index], file_, path_ + "[" + std::to_string(index) + "]");
+}
+
+size_t JsonField::size() const {
+  if (!value_->is_array()) fail("expected an array, got " + describe(*value_));
+  return value_->size();
+}
+
+void JsonField::expect_only(const std::vector<std::string>& allowed) const {
+  if (!value_->is_object()) fail("expected an object, got " + describe(*value_));
+  for (auto it = value_->begin(); it != value_->end(); ++it) {
+    bool known = false;
+    for (const auto& a : allowed) known = known || a == it.key();
+    if (!known) {
+      std::string list;
+      for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+      fail("unknown field \"" + it.key() + "\" (known: " + list + ")");
+    }
+  }
+}
+
+double JsonField::number(double min, double max) const {
+  if (!value_->is_number()) fail("expected a number, got " + describe(*value_));
+  const double v = value_->get<double>();
+  if (!std::isfinite(v)) fail("expected a finite number");
+  if (v < min || v > max) {
+    std::ostringstream os;
+    os << "value " << v << " out of range [" << min << ", " << max << "]";
+    fail(os.str());
+  }
+  return v;
+}
+
+long long JsonField::integer(long long min, long long max) const {
+  if (!value_->is_number_integer()) fail("expected an integer, got " + describe(*value_));
+  if (value_->is_number_unsigned() && value_->get<unsigned long long>() >
+                                          static_cast<unsigned long long>(std::numeric_limits<long long>::max()))
+    fail("integer too large");
+  const long long v = value_->get<long long>();
+  if (v < min || v > max)
+    fail("value " + std::to_string(v) + " out of range [" + std::to_string(min) + ", " + std::to_string(max) + "]");
+  return v;
+}
+
+unsigned long long JsonField::unsigned_integer() const {
+  if (!value_->is_number_integer() || (value_->is_number_integer() && !value_->is_number_unsigned() &&
+                                       value_->get<long long>() < 0))
+    fail("expected a non-negative integer, got " + describe(*value_));
+  return value_->get<unsigned long long>();
+}
+
+bool JsonField::boolean() const {
+  if (!value_->is_boolean()) fail("expected true or false, got " + describe(*value_));
+  return value_->get<bool>();
+}
+
+std::string JsonField::string() const {
+  if (!value_->is_string()) fail("expected a string, got " + describe(*value_));
+  return value_->get<std::string>();
+}
+
+double JsonField::number_or(std::string_view key, double fallback, double min, double max) const {
+  auto f = find(key);
+  return f ? f->number(min, max) : fallback;
+}
+long long JsonField::integer_or(std::string_view key, long long fallback, long long min, long long max) const {
+  auto f = find(key);
+  return f ? f->integer(min, max) : fallback;
+}
+bool JsonField::boolean_or(std::string_view key, bool fallback) const {
+  auto f = find(key);
+  return f ? f->boolean() : fallback;
+}
+std::string JsonField::string_or(std::string_view key, const std::string& fallback) const {
+  auto f = find(key);
+  return f ? f->string() : fallback;
+}
+
+JsonDocument JsonDocument::load(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(file.string() + ": cannot open file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return parse(ss.str(), file.string());
+}
+
+JsonDocument JsonDocument::parse(const std::string& text, const std::string& name) {
+  JsonDocument doc;
+  doc.name_ = name;
+  try {
+    doc.json_ = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(name + ": invalid JSON at byte " + std::to_string(e.byte) + ": " +
+                     std::string(e.what()).substr(std::string(e.what()).find(':') + 2));
+  }
+  return doc;
+}
+
+}  // namespace offroad
