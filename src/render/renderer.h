@@ -1,0 +1,44 @@
+// Off-screen rendering with OSMesa: onboard camera observations and video frames, no display.
+//
+// One OSMesa context per thread (created on first use); a Renderer is bound to one mjModel and may be
+// used only on the thread that created it.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <mujoco/mujoco.h>
+#include <opencv2/core.hpp>
+
+#include "offroad/observation.h"
+
+namespace offroad {
+
+struct CameraOptions {
+  int width = 64;
+  int height = 64;
+};
+
+class Renderer {
+ public:
+  /// Binds to `model` (uploads its meshes and heightfields to this thread's context).
+  /// `max_width` x `max_height` bounds every image this renderer will produce.
+  Renderer(const mjModel* model, int max_width, int max_height);
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  /// Depth in metres along the optical axis from the named camera (default: the vehicle's "onboard"),
+  /// lighting, shadows and anti-aliasing off. Image rows run top to bottom.
+  Image depth(const mjData* data, int width, int height, const std::string& camera = "onboard");
+  /// Colour image from the named camera in [0, 1], 3 channels.
+  Image rgb(const mjData* data, int width, int height, const std::string& camera = "onboard");
+  /// A BGR 8-bit frame for video from the named camera ("chase", "onboard", or "top").
+  cv::Mat frame(const mjData* data, int width, int height, const std::string& camera);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace offroad

@@ -1,0 +1,118 @@
+// The simulated world of one episode: the vehicle (models/vehicle.xml) on a scenario's terrain.
+//
+// A World owns its mjModel and mjData; nothing in it is shared with another World, so worlds run in
+// parallel threads freely. The only place that knows the MJCF is src/sim/.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <mujoco/mujoco.h>
+
+#include "offroad/controller.h"
+#include "offroad/observation.h"
+#include "offroad/scenario.h"
+#include "offroad/terrain.h"
+
+namespace offroad {
+
+/// How an episode ended. `none` while it is running.
+enum class Outcome {
+  none,
+  success,        ///< inside the goal radius
+  timeout,        ///< the route's time limit passed
+  rollover,       ///< the chassis tipped past the rollover angle
+  stuck,          ///< no progress along the route for WorldOptions::stuck_time_s
+  damage,         ///< an impact with an obstacle beyond the damage threshold
+  out_of_bounds,  ///< left the map
+  sim_unstable,   ///< MuJoCo warned (bad qacc, contact overflow) or the state went non-finite
+  controller_error,    ///< the controller threw or returned a non-finite action (harness-level)
+  controller_timeout,  ///< the controller exceeded its per-decision wall-clock limit (harness-level)
+};
+const char* outcome_name(Outcome outcome);
+/// Inverse of outcome_name; nullopt for an unknown name.
+std::optional<Outcome> outcome_from_name(const std::string& name);
+
+struct WorldOptions {
+  double control_dt = 0.1;          ///< seconds per control step (10 Hz)
+  double physics_dt = 0.005;        ///< MuJoCo timestep; control_dt must be a multiple
+  double stuck_time_s = 15.0;       ///< window for the stuck test
+  double stuck_progress_m = 1.0;    ///< minimum progress along the route within that window
+  double rollover_angle = 1.2;      ///< radians of roll or pitch treated as a rollover (~70 deg)
+  double damage_speed = 4.0;        ///< m/s of closing speed into an obstacle that disables the car
+};
+
+/// What one control step did.
+struct StepResult {
+  Outcome outcome = Outcome::none;  ///< set when this step ended the episode
+  std::string detail;               ///< human-readable reason (e.g. the MuJoCo warning)
+  int new_collisions = 0;           ///< obstacle contacts that started during this step
+};
+
+class World {
+ public:
+  /// Builds the MJCF for the route on `terrain`, compiles it, and places the vehicle at the start.
+  /// Throws InputError with MuJoCo's message if the model does not compile.
+  World(const Route& route, std::shared_ptr<const Terrain> terrain, const WorldOptions& options = {});
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  /// Puts the vehicle back at the start at rest (deterministic; the seed is reserved for
+  /// randomised starts and sensor noise).
+  void reset(uint64_t seed = 0);
+  /// Applies `action` (clamped to [-1, 1]) for one control step of physics substeps.
+  StepResult step(const Action& action);
+
+  /// Proprioception and pose, computed from the current mjData.
+  VehicleState state() const;
+  /// The non-camera parts of an observation, as `spec` asks (camera images are the renderer's).
+  Observation observe(const ObservationSpec& spec) const;
+
+  const Route& route() const { return route_; }
+  const Terrain& terrain() const { return *terrain_; }
+  std::shared_ptr<const Terrain> terrain_ptr() const { return terrain_; }
+  const WorldOptions& options() const { return options_; }
+  /// The vehicle's fixed parameters, read from the compiled model.
+  const VehicleInfo& vehicle_info() const { return vehicle_info_; }
+
+  double time() const;
+  /// Furthest arc length reached along the route's reference path, metres.
+  double max_progress() const { return max_progress_; }
+  /// Current arc length along the route (projection of the chassis).
+  double progress() const { return progress_; }
+  /// Distance driven (path length of the chassis in the plane), metres.
+  double distance_driven() const { return distance_driven_; }
+  int collisions() const { return collisions_; }
+  double max_abs_roll() const { return max_abs_roll_; }
+  double max_abs_pitch() const { return max_abs_pitch_; }
+  Outcome outcome() const { return outcome_; }
+  const Action& previous_action() const { return previous_action_; }
+
+  /// For renderers and tests. The model is never modified after construction.
+  const mjModel* model() const { return model_; }
+  mjData* data() { return data_; }
+  const mjData* data() const { return data_; }
+  /// The MJCF text the world was compiled from.
+  const std::string& mjcf() const { return mjcf_; }
+
+ private:
+  struct Impl;
+  Route route_;
+  std::shared_ptr<const Terrain> terrain_;
+  WorldOptions options_;
+  VehicleInfo vehicle_info_;
+  std::string mjcf_;
+  mjModel* model_ = nullptr;
+  mjData* data_ = nullptr;
+  std::unique_ptr<Impl> impl_;
+  Action previous_action_;
+  Outcome outcome_ = Outcome::none;
+  double progress_ = 0, max_progress_ = 0, distance_driven_ = 0;
+  double max_abs_roll_ = 0, max_abs_pitch_ = 0;
+  int collisions_ = 0;
+};
+
+}  // namespace offroad
