@@ -1,2 +1,39 @@
-// Placeholder entry until the CLI lands in this same change.
-int main() { return 0; }
+// The `offroad` command line: list, eval, table, render, terrain, scenarios.
+//
+// Every command validates its input first; bad input prints one line "offroad: error: ..." and exits 2.
+#include <cstdio>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "cli/commands.h"
+#include "harness/run_info.h"
+#include "offroad/error.h"
+#include "offroad/version.h"
+
+int main(int argc, char** argv) {
+  offroad::set_command_line(argc, argv);
+  CLI::App app{"offroad-bench: off-road autonomous driving benchmark on MuJoCo"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", offroad::kVersion);
+  offroad::cli::add_commands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "offroad: error: %s (see --help)\n", e.what());
+    return 2;
+  } catch (const offroad::InputError& e) {
+    std::fprintf(stderr, "offroad: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "offroad: internal error: %s\n", e.what());
+    return 1;
+  }
+  return offroad::cli::exit_code();
+}

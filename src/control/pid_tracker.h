@@ -38,9 +38,8 @@ class PidTracker {
   double speed_integral_ = 0.0, last_speed_error_ = 0.0;
   Vec2 lookahead_;
   // gains
-  double lookahead_min_ = 4.0, lookahead_time_ = 0.6, heading_gain_ = 1.0, crosstrack_gain_ = 0.3,
-         speed_kp_ = 0.5, speed_ki_ = 0.05, speed_kd_ = 0.0, cruise_speed_ = 6.0, lateral_accel_limit_ = 2.5,
-         steer_smoothing_ = 0.0, last_steer_ = 0.0;
+  double lookahead_min_ = 4.0, lookahead_time_ = 0.6, heading_gain_ = 1.0, crosstrack_gain_ = 0.15,
+         speed_kp_ = 0.5, speed_ki_ = 0.05, speed_kd_ = 0.0, cruise_speed_ = 6.0, lateral_accel_limit_ = 2.0;
 };
 
 }  // namespace offroad

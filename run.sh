@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# offroad-bench entry point.
+#   ./run.sh build            install missing Debian packages, configure and build into build/
+#   ./run.sh test             build, then the whole test suite (ctest)
+#   ./run.sh table [ARGS...]  build, then the main job: the comparison table on the bundled suites
+#   ./run.sh offroad ARGS...  build, then run the CLI with ARGS
+set -euo pipefail
+cd "$(dirname "$0")"
+
+PACKAGES=(cmake ninja-build g++ pkg-config libmujoco-dev libqhull-dev libeigen3-dev libosmesa6-dev libopencv-dev
+          nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev ffmpeg)
+
+install_packages() {
+  local missing=()
+  for p in "${PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  if [ "$(id -u)" -ne 0 ]; then
+    echo "offroad: missing packages; run as root:" >&2
+    echo "  apt-get update && apt-get install -y ${missing[*]}" >&2
+    exit 1
+  fi
+  echo "offroad: installing ${missing[*]}" >&2
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+}
+
+build() {
+  install_packages
+  if [ ! -f build/build.ninja ]; then
+    cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+  fi
+  cmake --build build -j "$(nproc)"
+}
+
+cmd="${1:-table}"
+[ $# -gt 0 ] && shift
+case "$cmd" in
+  build) build ;;
+  test)
+    build
+    cd build && ctest --output-on-failure -j "$(nproc)" "$@"
+    ;;
+  table)
+    build
+    ./build/offroad table "$@"
+    ;;
+  offroad)
+    build
+    ./build/offroad "$@"
+    ;;
+  *)
+    echo "usage: ./run.sh build|test|table [ARGS...]|offroad ARGS..." >&2
+    exit 2
+    ;;
+esac

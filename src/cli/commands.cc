@@ -1,0 +1,180 @@
+#include "cli/commands.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include "core/json_reader.h"
+#include "core/paths.h"
+#include "harness/evaluation.h"
+#include "harness/table.h"
+#include "harness/video_episode.h"
+#include "offroad/error.h"
+#include "offroad/registry.h"
+#include "scenario/suite.h"
+#include "terrain/generator.h"
+
+namespace offroad::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+int g_exit_code = 0;
+
+/// --config takes inline JSON ("{...}") or a path to a JSON file.
+nlohmann::json parse_config(const std::string& text) {
+  if (text.empty()) return nlohmann::json::object();
+  const auto first = text.find_first_not_of(" \t\n");
+  if (first != std::string::npos && text[first] == '{') return JsonDocument::parse(text, "--config").json();
+  JsonDocument doc = JsonDocument::load(text);
+  if (!doc.json().is_object()) throw InputError(text + ": a controller config must be a JSON object");
+  return doc.json();
+}
+
+const Route& route_at(const Suite& suite, int index) {
+  if (index < 0 || index >= static_cast<int>(suite.routes.size()))
+    throw InputError("--index " + std::to_string(index) + ": suite \"" + suite.name + "\" has routes 0.." +
+                     std::to_string(static_cast<int>(suite.routes.size()) - 1));
+  return suite.routes[index];
+}
+
+void add_list(CLI::App& app) {
+  auto* cmd = app.add_subcommand("list", "List controllers, suites and terrain presets");
+  cmd->callback([] {
+    std::printf("controllers:\n");
+    for (const auto& f : default_registry().factories())
+      std::printf("  %-16s %s%s\n", f.name.c_str(), f.description.c_str(),
+                  f.origin == "built-in" ? "" : ("  [" + f.origin + "]").c_str());
+    std::printf("suites:\n");
+    for (const auto& name : suite_names()) {
+      const Suite s = load_suite(name);
+      std::printf("  %-16s %zu routes (%s)\n", name.c_str(), s.routes.size(), s.category.c_str());
+    }
+    std::printf("terrain presets:\n");
+    for (const auto& name : terrain_preset_names()) std::printf("  %s\n", name.c_str());
+  });
+}
+
+void add_eval(CLI::App& app) {
+  auto* cmd = app.add_subcommand("eval", "Evaluate one controller on a suite");
+  auto cfg = std::make_shared<EvalConfig>();
+  auto config_text = std::make_shared<std::string>();
+  auto out = std::make_shared<std::string>();
+  auto seed = std::make_shared<unsigned long long>(0);
+  cmd->add_option("--controller", cfg->controller, "controller name (see `offroad list`)")->required();
+  cmd->add_option("--suite", cfg->suite, "suite name or suite file")->required();
+  cmd->add_option("--config", *config_text, "controller parameters: inline JSON or a JSON file");
+  cmd->add_option("--routes", cfg->routes, "evaluate only the first N routes");
+  cmd->add_option("--repeats", cfg->repeats, "episodes per route (seeds K, K+1, ...)");
+  cmd->add_option("--seed", *seed, "first seed K");
+  cmd->add_option("--jobs", cfg->jobs, "episodes in parallel");
+  cmd->add_option("--out", *out, "output folder for episodes.jsonl and summary.json");
+  cmd->callback([=] {
+    cfg->controller_config = parse_config(*config_text);
+    cfg->seed = *seed;
+    cfg->out_dir = *out;
+    const EvalResult result = run_evaluation(*cfg, default_registry());
+    std::printf("%s on %s: %d episodes\n", cfg->controller.c_str(), result.summary["suite"].get<std::string>().c_str(),
+                result.metrics.episodes);
+    std::printf("%s", format_metrics_table({{cfg->controller, result.metrics}}).c_str());
+    std::printf("outcomes:");
+    for (const auto& [k, v] : result.metrics.outcomes) std::printf(" %s=%d", k.c_str(), v);
+    std::printf("\n");
+    if (!out->empty()) std::printf("wrote %s/episodes.jsonl and %s/summary.json\n", out->c_str(), out->c_str());
+  });
+}
+
+void add_table(CLI::App& app) {
+  auto* cmd = app.add_subcommand("table", "Evaluate the comparison table's rows on the three test suites");
+  auto cfg = std::make_shared<TableConfig>();
+  auto seed = std::make_shared<unsigned long long>(0);
+  cmd->add_option("--rows", cfg->rows, "row set or comma-separated row names (default: all)");
+  cmd->add_option("--repeats", cfg->repeats, "episodes per route");
+  cmd->add_option("--routes", cfg->routes, "first N routes of each suite (default all)");
+  cmd->add_option("--seed", *seed, "first seed");
+  cmd->add_option("--jobs", cfg->jobs, "episodes in parallel");
+  cmd->add_option("--out", cfg->out_dir, "output folder (default results/)");
+  cmd->add_option("--name", cfg->name, "base name of the table files (default: table)");
+  cmd->callback([=] {
+    cfg->seed = *seed;
+    const TableResult result = run_table(*cfg, default_registry());
+    std::printf("%s", result.markdown.c_str());
+    std::printf("wrote %s\n", result.files_written.c_str());
+    if (result.failed_rows > 0) g_exit_code = 1;
+  });
+}
+
+void add_render(CLI::App& app) {
+  auto* cmd = app.add_subcommand("render", "Render an episode to an H.264 MP4");
+  auto cfg = std::make_shared<VideoConfig>();
+  auto suite = std::make_shared<std::string>();
+  auto index = std::make_shared<int>(0);
+  auto config_text = std::make_shared<std::string>();
+  auto seed = std::make_shared<unsigned long long>(0);
+  cmd->add_option("--suite", *suite, "suite name or file")->required();
+  cmd->add_option("--index", *index, "route index in the suite")->required();
+  cmd->add_option("--controller", cfg->controller, "controller name")->required();
+  cmd->add_option("--config", *config_text, "controller parameters: inline JSON or a JSON file");
+  cmd->add_option("--out", cfg->out, "output .mp4 file")->required();
+  cmd->add_option("--seed", *seed, "episode seed");
+  cmd->add_option("--width", cfg->width, "video width");
+  cmd->add_option("--height", cfg->height, "video height");
+  cmd->callback([=] {
+    cfg->controller_config = parse_config(*config_text);
+    cfg->seed = *seed;
+    const Suite s = load_suite(*suite);
+    cfg->route = route_at(s, *index);
+    cfg->suite = s.name;
+    const EpisodeRecord record = render_episode_video(*cfg, default_registry());
+    std::printf("%s on %s: %s (completion %.2f, %.1f m/s); wrote %s\n", cfg->controller.c_str(), record.route.c_str(),
+                outcome_name(record.outcome), record.completion, record.mean_speed, cfg->out.string().c_str());
+  });
+}
+
+void add_terrain(CLI::App& app) {
+  auto* cmd = app.add_subcommand("terrain", "Write a top-down picture of a route's terrain");
+  auto suite = std::make_shared<std::string>();
+  auto index = std::make_shared<int>(0);
+  auto png = std::make_shared<std::string>();
+  auto scale = std::make_shared<double>(3.0);
+  cmd->add_option("--suite", *suite, "suite name or file")->required();
+  cmd->add_option("--index", *index, "route index")->required();
+  cmd->add_option("--png", *png, "output PNG file")->required();
+  cmd->add_option("--scale", *scale, "pixels per metre")->check(CLI::Range(0.25, 20.0));
+  cmd->callback([=] {
+    const Suite s = load_suite(*suite);
+    const Route& route = route_at(s, *index);
+    const Terrain terrain = generate_terrain(route.terrain);
+    write_terrain_png(terrain, &route, *png, *scale);
+    std::printf("wrote %s (%s, preset %s, seed %llu, %zu obstacles, route %.0f m)\n", png->c_str(), route.id.c_str(),
+                route.terrain.preset.c_str(), static_cast<unsigned long long>(route.terrain.seed),
+                terrain.obstacles.size(), route.length());
+  });
+}
+
+void add_scenarios(CLI::App& app) {
+  auto* cmd = app.add_subcommand("scenarios", "Route suites");
+  cmd->require_subcommand(1);
+  auto* gen = cmd->add_subcommand("generate", "Regenerate every suite from scenarios/generator.json");
+  auto out = std::make_shared<std::string>();
+  gen->add_option("--out", *out, "output folder (default: the data folder's scenarios/)");
+  gen->callback([=] {
+    const fs::path dir = out->empty() ? data_path("scenarios") : fs::path(*out);
+    for (const auto& f : generate_suites(dir)) std::printf("wrote %s\n", f.string().c_str());
+  });
+}
+}  // namespace
+
+void add_commands(CLI::App& app) {
+  add_list(app);
+  add_eval(app);
+  add_table(app);
+  add_render(app);
+  add_terrain(app);
+  add_scenarios(app);
+}
+
+int exit_code() { return g_exit_code; }
+
+}  // namespace offroad::cli

@@ -1,0 +1,12 @@
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace offroad::cli {
+
+/// Adds every subcommand to `app`; each runs from its callback during parse().
+void add_commands(CLI::App& app);
+/// The exit code the command that ran asked for (0 unless it reported failures).
+int exit_code();
+
+}  // namespace offroad::cli

@@ -1,0 +1,76 @@
+// One episode: a controller drives a route in a World until an outcome; the result is a flat record.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "offroad/controller.h"
+#include "sim/world.h"
+
+namespace offroad {
+
+/// Everything the benchmark keeps of an episode (one line of episodes.jsonl).
+struct EpisodeRecord {
+  std::string suite;
+  std::string category;
+  std::string route;
+  int route_index = 0;
+  std::string controller;
+  uint64_t seed = 0;
+  Outcome outcome = Outcome::none;
+  std::string detail;              ///< why it ended (the MuJoCo warning, the controller's exception, ...)
+  double completion = 0.0;         ///< furthest progress / route length; 1.0 on success
+  double route_length_m = 0.0;
+  double distance_m = 0.0;         ///< distance driven
+  double duration_s = 0.0;         ///< simulated time
+  double mean_speed = 0.0;         ///< distance_m / duration_s
+  int decisions = 0;               ///< controller act() calls
+  double time_per_decision_ms = 0.0;  ///< mean wall-clock per act() (timing field)
+  double wall_time_s = 0.0;        ///< whole episode wall-clock (timing field)
+  int collisions = 0;
+  double max_abs_roll_deg = 0.0;
+  double max_abs_pitch_deg = 0.0;
+  std::vector<Vec2> trajectory;    ///< chassis positions once per simulated second, for route maps
+
+  /// The record without its timing fields, for reproducibility comparisons.
+  nlohmann::json deterministic_json() const;
+};
+
+nlohmann::json to_json(const EpisodeRecord& record);
+/// Parses a record written by to_json. Throws InputError naming `where` and the field.
+EpisodeRecord record_from_json(const nlohmann::json& j, const std::string& where);
+
+struct EpisodeOptions {
+  WorldOptions world;
+  /// Per-decision wall-clock limit in seconds (0: none). Exceeding it ends the episode as
+  /// controller_timeout.
+  double decision_time_limit_s = 0.0;
+};
+
+/// Called after every control step (for videos and live displays).
+using StepObserver = std::function<void(const World& world, const Observation& observation, const Action& action,
+                                        const Controller& controller)>;
+
+/// Runs one episode to its end. Controller faults (exceptions, non-finite actions, timeouts) end the
+/// episode with a controller_* outcome; they are never propagated.
+EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> terrain, Controller& controller,
+                          uint64_t seed, const EpisodeOptions& options = {}, const StepObserver& observer = {});
+
+/// Builds the observation a controller asked for: the world's part plus camera images.
+class ObservationBuilder {
+ public:
+  explicit ObservationBuilder(ObservationSpec spec);
+  ~ObservationBuilder();
+  Observation build(World& world);
+
+ private:
+  struct Impl;
+  ObservationSpec spec_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace offroad
