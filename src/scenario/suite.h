@@ -20,8 +20,12 @@ Suite load_suite(const std::string& name_or_path);
 /// compare byte for byte).
 std::string suite_to_json(const Suite& suite);
 
+/// Generates one suite described in data_dir()/scenarios/generator.json; with `max_routes` >= 0 only
+/// its first routes (identical to the first routes of the full suite, since routes are drawn in order).
+Suite generate_suite(const std::string& name, int max_routes = -1);
+
 /// Regenerates every suite described in data_dir()/scenarios/generator.json into `out_dir`
-/// (by default the data folder's scenarios/), returning the files written.
-std::vector<std::filesystem::path> generate_suites(const std::filesystem::path& out_dir);
+/// (by default, empty, the data folder's scenarios/), returning the files written.
+std::vector<std::filesystem::path> generate_suites(const std::filesystem::path& out_dir = {});
 
 }  // namespace offroad

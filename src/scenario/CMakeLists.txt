@@ -1,0 +1,3 @@
+file(GLOB SOURCES CONFIGURE_DEPENDS *.cc)
+add_library(offroad_scenario STATIC ${SOURCES})
+target_link_libraries(offroad_scenario PUBLIC offroad_core offroad_terrain)

@@ -1,0 +1,209 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+
+#include "core/json_reader.h"
+#include "core/paths.h"
+#include "offroad/error.h"
+#include "scenario/route_generator.h"
+#include "scenario/suite.h"
+#include "terrain/generator.h"
+#include "terrain/traversability.h"
+
+namespace offroad {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no InputError)";
+}
+
+TEST(Suites, CommittedSuitesHaveThePapersSplit) {
+  EXPECT_EQ(suite_names(), (std::vector<std::string>{"hybrid", "obstacles", "slopes", "train"}));
+  const std::map<std::string, size_t> sizes = {{"slopes", 8}, {"obstacles", 8}, {"hybrid", 15}};
+  for (const auto& [name, n] : sizes) {
+    const Suite s = load_suite(name);
+    EXPECT_EQ(s.routes.size(), n) << name;
+    EXPECT_EQ(s.category, name);
+    for (const auto& r : s.routes) EXPECT_EQ(r.category, name);
+  }
+  EXPECT_GE(load_suite("train").routes.size(), 50u);
+}
+
+TEST(Suites, EveryCommittedRouteIsFeasibleOnItsRegeneratedTerrain) {
+  for (const auto& name : suite_names()) {
+    for (const Route& r : load_suite(name).routes) {
+      SCOPED_TRACE(r.id);
+      const Terrain terrain = generate_terrain(r.terrain);
+      const TraversabilityMap map(terrain, {});
+      std::string why;
+      EXPECT_TRUE(path_is_feasible(map, r.reference_path, &why)) << why;
+      EXPECT_GE(r.length(), 150.0);
+      EXPECT_LE(r.length(), 400.0);
+      EXPECT_EQ(r.reference_path.front(), r.start.position());
+      EXPECT_LE((r.reference_path.back() - r.goal).norm(), r.goal_radius);
+      EXPECT_DOUBLE_EQ(r.goal_radius, 5.0);
+      EXPECT_DOUBLE_EQ(r.time_limit_s, std::ceil(30.0 + r.length() / 3.0));
+      const Vec2 first = r.reference_path[1] - r.reference_path[0];
+      EXPECT_NEAR(wrap_angle(std::atan2(first.y, first.x) - r.start.yaw), 0.0, 1e-3);
+      for (size_t i = 1; i < r.reference_path.size(); ++i)
+        ASSERT_LE((r.reference_path[i] - r.reference_path[i - 1]).norm(), 2.02);
+      EXPECT_GE(min_turn_radius(r.reference_path), 8.0);
+      EXPECT_TRUE(map.passable(static_cast<int>(r.start.x + 128), static_cast<int>(r.start.y + 128)));
+    }
+  }
+}
+
+TEST(Suites, TestRoutesCannotBeDrivenStraightAtTheGoal) {
+  for (const Route& r : load_suite("obstacles").routes) {
+    const Terrain terrain = generate_terrain(r.terrain);
+    const TraversabilityMap map(terrain, {});
+    EXPECT_TRUE(segment_hits_obstacle(map, r.start.position(), r.goal, 1.0)) << r.id;
+    double nearest = 1e9;
+    for (const auto& p : r.reference_path) nearest = std::min(nearest, terrain.obstacle_distance(p.x, p.y));
+    EXPECT_LT(nearest, 15.0) << r.id;
+  }
+  for (const Route& r : load_suite("slopes").routes) {
+    const Terrain terrain = generate_terrain(r.terrain);
+    EXPECT_GE(segment_steep_length(TraversabilityMap(terrain, {}), r.start.position(), r.goal), 6.0) << r.id;
+  }
+}
+
+TEST(Suites, TrainingTerrainsAreHeldOutFromTestTerrains) {
+  std::set<std::pair<std::string, uint64_t>> test;
+  std::set<std::string> ids;
+  for (const std::string name : {"slopes", "obstacles", "hybrid"})
+    for (const Route& r : load_suite(name).routes) {
+      test.insert({r.terrain.preset, r.terrain.seed});
+      EXPECT_TRUE(ids.insert(r.id).second) << r.id;
+    }
+  std::set<std::string> presets;
+  for (const Route& r : load_suite("train").routes) {
+    EXPECT_EQ(test.count({r.terrain.preset, r.terrain.seed}), 0u) << r.id;
+    presets.insert(r.terrain.preset);
+  }
+  EXPECT_EQ(presets.size(), 4u);
+}
+
+TEST(Suites, RegenerationReproducesTheCommittedFiles) {
+  const fs::path out = fs::path(OFFROAD_TEST_TMP) / "regenerated_scenarios";
+  fs::remove_all(out);
+  const auto files = generate_suites(out);
+  ASSERT_EQ(files.size(), suite_names().size());
+  for (const auto& file : files)
+    EXPECT_EQ(read_file(file), read_file(data_path("scenarios/" + file.filename().string()))) << file;
+  Suite train = load_suite("train");
+  train.routes.resize(6);
+  EXPECT_EQ(suite_to_json(generate_suite("train", 6)), suite_to_json(train));
+  for (const auto& name : suite_names())
+    EXPECT_EQ(suite_to_json(load_suite(name)), read_file(data_path("scenarios/" + name + ".json"))) << name;
+}
+
+class MalformedSuite : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    original_ = nlohmann::json::parse(read_file(data_path("scenarios/slopes.json")));
+    dir_ = fs::path(OFFROAD_TEST_TMP) / "scenario";
+    fs::create_directories(dir_);
+  }
+  // Writes a variant of the slopes suite and returns the error loading it gives.
+  std::string load_modified(const std::function<void(nlohmann::json&)>& change) {
+    nlohmann::json j = original_;
+    change(j);
+    const fs::path file = dir_ / "bad.json";
+    write_file_atomic(file, j.dump(1));
+    return error_of([&] { load_suite(file.string()); });
+  }
+  nlohmann::json original_;
+  fs::path dir_;
+};
+
+TEST_F(MalformedSuite, ErrorsNameTheFileAndTheField) {
+  const auto has = [](const std::string& message, const std::string& part) {
+    return message.find(part) != std::string::npos && message.find("bad.json") != std::string::npos;
+  };
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][2].erase("goal"); }), "routes[2]: missing field \"goal\"");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][2]["goal"]["x"] = "abc"; }), "routes[2].goal.x: expected a number");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][1]["goal"]["y"] = 500.0; }), "routes[1].goal.y: value 500 out of range");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][0]["start"]["yaw"] = 7.0; }), "routes[0].start.yaw: value 7 out of range");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][0]["terrain"]["preset"] = "moon"; }),
+               "routes[0].terrain.preset: unknown terrain preset \"moon\"");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][0]["terrain"]["params"] = {{"hill_count", -2}}; }),
+               "routes[0].terrain.params.hill_count: value -2 out of range");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][0]["terrain"]["seed"] = -1; }),
+               "routes[0].terrain.seed: expected a non-negative integer");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][3]["id"] = j["routes"][0]["id"]; }), "routes[3].id: duplicate route id");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][0]["length_m"] = 10.0; }), "routes[0].length_m: states");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][0]["reference_path"] = {{0, 0}}; }),
+               "routes[0].reference_path: needs at least 2 points");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][0]["reference_path"][3] = {1.0, "x"}; }),
+               "routes[0].reference_path[3][1]: expected a number");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][0]["goal_radius"] = 0.0; }), "routes[0].goal_radius: value 0 out of range");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][0]["speed"] = 3; }), "routes[0]: unknown field \"speed\"");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["category"] = "moon"; }), "category: unknown category");
+  EXPECT_PRED2(has, load_modified([](auto& j) { j["routes"][0]["reference_path"][0] = {50.0, 50.0}; }),
+               "routes[0].reference_path[0]: the path must begin at start");
+  // syntax errors name the file too
+  const fs::path broken = dir_ / "broken.json";
+  write_file_atomic(broken, "{\"name\": \"x\", \"routes\": [");
+  const std::string syntax = error_of([&] { load_suite(broken.string()); });
+  EXPECT_NE(syntax.find("broken.json: invalid JSON"), std::string::npos) << syntax;
+  EXPECT_NE(error_of([] { load_suite("no_such_suite"); }).find("suite \"no_such_suite\": no such suite"), std::string::npos);
+}
+
+TEST(RouteGenerator, RandomRoutesAreSeededAndMeetTheirOptions) {
+  const Terrain terrain = generate_terrain({"hybrid", 77, nlohmann::json::object()});
+  RouteOptions options;
+  options.challenge = RouteChallenge::any;
+  const RoutePlanner planner(terrain, options);
+  Rng a(5), b(5);
+  const auto r1 = random_route(planner, a), r2 = random_route(planner, b);
+  ASSERT_TRUE(r1 && r2);
+  EXPECT_EQ(r1->reference_path, r2->reference_path);
+  EXPECT_EQ(r1->terrain.seed, 77u);
+  EXPECT_TRUE(path_is_feasible(planner.map(), r1->reference_path));
+  EXPECT_TRUE(meets_challenge(planner.map(), r1->start.position(), r1->goal, options));
+  EXPECT_GE(r1->length(), options.min_length_m);
+  EXPECT_LE(r1->length(), options.max_length_m);
+  Rng c(6);
+  const auto r3 = random_route(planner, c);
+  ASSERT_TRUE(r3);
+  EXPECT_NE(r3->reference_path, r1->reference_path);
+
+  RouteOptions impossible = options;
+  impossible.min_length_m = impossible.max_length_m = 2000;
+  impossible.max_attempts = 5;
+  Rng d(1);
+  EXPECT_FALSE(random_route(terrain, impossible, d));
+}
+
+TEST(RouteGenerator, PlannerDetoursAroundABlockingWall) {
+  // a wall across the middle of a flat map: the straight line is blocked, the plan goes round it
+  Terrain terrain = generate_terrain({"flat", 1, nlohmann::json::object()});
+  Obstacle wall;
+  wall.shape = Obstacle::Shape::box;
+  wall.kind = "wall";
+  wall.yaw = M_PI / 2;
+  wall.size[0] = 40, wall.size[1] = 0.2, wall.size[2] = 1;
+  terrain.obstacles.push_back(wall);
+  const RoutePlanner planner(terrain, RouteOptions{});
+  EXPECT_TRUE(segment_hits_obstacle(planner.map(), {-80, 0}, {80, 0}, 1.0));
+  const auto path = planner.plan({-80, 0}, {80, 0});
+  ASSERT_TRUE(path);
+  double widest = 0;
+  for (const auto& p : *path) widest = std::max(widest, std::abs(p.y));
+  EXPECT_GT(widest, 40.0 + 2.0);
+  EXPECT_TRUE(path_is_feasible(planner.map(), *path));
+  EXPECT_GE(min_turn_radius(*path), 8.0);
+}
+
+}  // namespace
+}  // namespace offroad
