@@ -1,0 +1,111 @@
+// Speed of the learned student policy: one action from a 2 x 64 x 64 depth stack plus
+// proprioception (the "ti" column of the TADPO row), and one training step on a minibatch of 256.
+#include <benchmark/benchmark.h>
+
+#include <Eigen/Core>
+
+#include "core/random.h"
+#include "learning/nn/distributions.h"
+#include "learning/nn/layers.h"
+#include "learning/nn/normalizer.h"
+#include "learning/nn/optim.h"
+
+namespace offroad::nn {
+namespace {
+
+// speed, yaw rate, roll, pitch, previous steer and throttle, two body-frame waypoints
+constexpr int kProprio = 10;
+
+struct Student {
+  Sequential encoder, policy, value;
+  DiagonalGaussian dist{2, -0.5};
+  RunningNormalizer normalizer{kProprio};
+  explicit Student(uint64_t seed) {
+    Rng rng(seed);
+    encoder = make_cnn_encoder(CnnEncoderConfig{}, rng);
+    policy = make_mlp(encoder.output_size() + kProprio, {64, 64}, 2, Activation::kTanh, rng, 0.01);
+    value = make_value_head(encoder.output_size() + kProprio, {64, 64}, Activation::kTanh, rng);
+  }
+  Matrix features(const Matrix& image, const Matrix& proprio, Tape* tape) const {
+    Matrix x(encoder.output_size() + kProprio, image.cols());
+    x << encoder.forward(image, tape), normalizer.normalize(proprio);
+    return x;
+  }
+};
+
+Matrix random_matrix(int rows, int cols, Rng& rng) {
+  Matrix m(rows, cols);
+  for (Eigen::Index k = 0; k < m.size(); ++k) m.data()[k] = static_cast<float>(rng.uniform(0.0, 1.0));
+  return m;
+}
+
+// The deterministic action at evaluation: encoder, normaliser, policy MLP, batch 1.
+void BM_StudentInference(benchmark::State& state) {
+  Eigen::setNbThreads(1);
+  const Student student(1);
+  Rng rng(2);
+  const Matrix image = random_matrix(2 * 64 * 64, 1, rng), proprio = random_matrix(kProprio, 1, rng);
+  for (auto _ : state) {
+    const Matrix action = student.policy.forward(student.features(image, proprio, nullptr)).array().tanh().matrix();
+    benchmark::DoNotOptimize(action.data());
+  }
+  state.counters["params"] = double(student.encoder.parameter_count() + student.policy.parameter_count());
+}
+BENCHMARK(BM_StudentInference)->Unit(benchmark::kMicrosecond);
+
+// One rollout step: as above plus a sampled action, its log-prob and the value.
+void BM_StudentRolloutStep(benchmark::State& state) {
+  Eigen::setNbThreads(1);
+  const Student student(1);
+  Rng rng(2);
+  const Matrix image = random_matrix(2 * 64 * 64, 1, rng), proprio = random_matrix(kProprio, 1, rng);
+  for (auto _ : state) {
+    const Matrix x = student.features(image, proprio, nullptr);
+    const Matrix mean = student.policy.forward(x);
+    const Matrix action = student.dist.sample(mean, rng);
+    const RowVector log_prob = student.dist.log_prob(mean, action);
+    const Matrix v = student.value.forward(x);
+    benchmark::DoNotOptimize(log_prob.data());
+    benchmark::DoNotOptimize(v.data());
+  }
+}
+BENCHMARK(BM_StudentRolloutStep)->Unit(benchmark::kMicrosecond);
+
+// One PPO-style update on a minibatch of 256: forward with tapes through encoder and both heads,
+// backward of a surrogate-shaped loss, global-norm clip, Adam step.
+void BM_StudentTrainingStep(benchmark::State& state) {
+  Eigen::setNbThreads(1);
+  Student student(1);
+  Rng rng(3);
+  const int batch = static_cast<int>(state.range(0));
+  const Matrix image = random_matrix(2 * 64 * 64, batch, rng), proprio = random_matrix(kProprio, batch, rng);
+  const Matrix actions = random_matrix(2, batch, rng);
+  const RowVector advantages = random_matrix(1, batch, rng), returns = random_matrix(1, batch, rng);
+  Adam adam(collect_parameters({{"encoder", &student.encoder},
+                                {"policy", &student.policy},
+                                {"value", &student.value},
+                                {"dist", &student.dist}}));
+  for (auto _ : state) {
+    Tape encoder_tape, policy_tape, value_tape;
+    const Matrix x = student.features(image, proprio, &encoder_tape);
+    const Matrix mean = student.policy.forward(x, &policy_tape);
+    const Matrix v = student.value.forward(x, &value_tape);
+    const RowVector log_prob = student.dist.log_prob(mean, actions);
+    const RowVector grad_log_prob = (-advantages.array() * log_prob.array().exp() / batch).matrix();
+    const Matrix grad_value = ((v.row(0) - returns) / batch).eval();
+    adam.zero_grad();
+    const Matrix grad_x = student.policy.backward(student.dist.log_prob_backward(mean, actions, grad_log_prob), policy_tape) +
+                          student.value.backward(grad_value, value_tape);
+    student.encoder.backward_to_parameters(grad_x.topRows(student.encoder.output_size()), encoder_tape);
+    clip_grad_norm(adam.parameters(), 0.5);
+    adam.step();
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * batch);
+}
+BENCHMARK(BM_StudentTrainingStep)->Arg(256)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace offroad::nn
+
+BENCHMARK_MAIN();
