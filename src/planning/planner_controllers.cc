@@ -1,0 +1,214 @@
+#include "planning/planner_controllers.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "offroad/error.h"
+#include "planning/cem.h"
+#include "planning/mppi.h"
+
+namespace offroad {
+
+namespace {
+
+// Re-declares every parameter of `from` in `to` under `prefix`, with the same range and its current
+// value as the default.
+void mirror(const Parameters& from, const std::string& prefix, Parameters& to) {
+  const nlohmann::json values = from.values();
+  for (ParameterInfo p : from.declared()) {
+    const std::string name = prefix + p.name;
+    p.default_value = values.at(p.name);
+    switch (p.type) {
+      case ParameterInfo::Type::number:
+        to.number(name, p.default_value.get<double>(), p.min, p.max, p.description);
+        break;
+      case ParameterInfo::Type::integer:
+        to.integer(name, p.default_value.get<long long>(), static_cast<long long>(p.min),
+                   static_cast<long long>(p.max), p.description);
+        break;
+      case ParameterInfo::Type::boolean:
+        to.boolean(name, p.default_value.get<bool>(), p.description);
+        break;
+      case ParameterInfo::Type::string:
+        to.string(name, p.default_value.get<std::string>(), p.choices, p.description);
+        break;
+    }
+  }
+}
+
+// The values of the mirrored parameters, back under their own names.
+nlohmann::json extract(const Parameters& from, const std::string& prefix, const Parameters& planner) {
+  nlohmann::json out = nlohmann::json::object();
+  const nlohmann::json values = from.values();
+  for (const ParameterInfo& p : planner.declared()) out[p.name] = values.at(prefix + p.name);
+  return out;
+}
+
+std::unique_ptr<Planner> make_dense(PlannerController::Algorithm algorithm, const std::string& name, bool real_time) {
+  std::unique_ptr<Planner> p;
+  switch (algorithm) {
+    case PlannerController::Algorithm::cem:
+      p = std::make_unique<CemPlanner>(name);
+      break;
+    case PlannerController::Algorithm::rlmppi: {
+      auto m = std::make_unique<MppiPlanner>(name);
+      m->set_policy(std::make_shared<PurePursuitPolicy>());
+      p = std::move(m);
+      break;
+    }
+    default:
+      p = std::make_unique<MppiPlanner>(name);
+  }
+  // the declared default is what the controller reports, so set it through configure()
+  p->mutable_parameters().configure({{"budget", real_time ? kRealTimeBudget : kDenseBudget}}, name);
+  return p;
+}
+
+}  // namespace
+
+PlannerController::PlannerController(std::string name, Algorithm algorithm, bool real_time_budget)
+    : name_(std::move(name)), algorithm_(algorithm) {
+  parameters_.number("replan_period", 0.2, 0.01, 60.0, "seconds between dense replans (>= 5 Hz by default)")
+      .number("sparse_replan_period", 10.0, 0.1, 1000.0, "seconds between sparse replans")
+      .number("sparse_deviation", 8.0, 0.5, 1000.0, "metres off the sparse waypoints that force a sparse replan")
+      .string("guidance", "route", {"route", "sparse"},
+              "what the dense planner follows: the route's reference path or MPPI-s waypoints");
+  PidTracker::declare(parameters_);
+  if (algorithm_ != Algorithm::sparse_only) {
+    dense_ = make_dense(algorithm_, name_, real_time_budget);
+    mirror(dense_->parameters(), "dense_", parameters_);
+  }
+  sparse_ = std::make_unique<SparsePlanner>(name_ + " sparse");
+  mirror(sparse_->parameters(), "sparse_", parameters_);
+}
+
+void PlannerController::reset(const EpisodeContext& context) {
+  if (!context.route || !context.terrain)
+    throw InputError(name_ + ": needs the route and the terrain in the episode context");
+  route_ = context.route;
+  vehicle_ = context.vehicle;
+  replan_period_ = parameters_.get_number("replan_period");
+  sparse_period_ = parameters_.get_number("sparse_replan_period");
+  sparse_deviation_ = parameters_.get_number("sparse_deviation");
+  use_sparse_guidance_ = algorithm_ == Algorithm::sparse_only || parameters_.get_string("guidance") == "sparse";
+  tracker_.configure(parameters_);
+  tracker_.reset(context.vehicle, context.control_dt);
+
+  std::shared_ptr<const TerrainGrid> grid;
+  if (dense_) {
+    dense_->mutable_parameters().configure(extract(parameters_, "dense_", dense_->parameters()), name_);
+    grid = Planner::build_grid(*context.terrain, dense_->parameters());
+    dense_->reset(grid, vehicle_, derive_seed(context.seed, {1}));
+  }
+  if (use_sparse_guidance_) {
+    sparse_->mutable_parameters().configure(extract(parameters_, "sparse_", sparse_->parameters()), name_);
+    const Parameters& sp = sparse_->parameters();
+    // one grid for both when they sample the map alike
+    if (!grid || sp.get_number("grid_cell") != dense_->parameters().get_number("grid_cell") ||
+        sp.get_number("obstacle_distance_cap") != dense_->parameters().get_number("obstacle_distance_cap"))
+      grid = Planner::build_grid(*context.terrain, sp);
+    sparse_->reset(grid, vehicle_, derive_seed(context.seed, {2}));
+  }
+  have_dense_ = have_sparse_ = false;
+  planned_speed_ = -1;
+  sparse_waypoints_.clear();
+  dense_plan_ = Plan{};
+}
+
+ModelState PlannerController::model_state(const Observation& observation) const {
+  const VehicleState& v = observation.state;
+  ModelState s;
+  s.x = v.pose.x;
+  s.y = v.pose.y;
+  s.yaw = v.pose.yaw;
+  s.speed = std::max(0.0, v.speed);
+  s.steer = std::clamp(v.steer_angle / vehicle_.max_steer_angle, -1.0, 1.0);
+  s.throttle = std::clamp(observation.previous_action.throttle, -1.0, 1.0);
+  return s;
+}
+
+void PlannerController::replan_sparse(const ModelState& state, double time) {
+  PlanRequest request;
+  request.state = state;
+  request.guidance = route_->reference_path;
+  request.goal = route_->goal;
+  request.time = time;
+  Plan plan = sparse_->plan(request);
+  sparse_waypoints_ = std::move(plan.waypoints);
+  sparse_time_ = time;
+  have_sparse_ = true;
+  if (algorithm_ == Algorithm::sparse_only) {
+    dense_plan_ = std::move(plan);
+    tracker_.set_path(sparse_waypoints_);
+  }
+}
+
+Action PlannerController::act(const Observation& observation) {
+  const double time = observation.state.time;
+  const ModelState state = model_state(observation);
+  if (use_sparse_guidance_) {
+    bool due = !have_sparse_ || time - sparse_time_ >= sparse_period_ - 1e-9;
+    if (!due && sparse_waypoints_.size() >= 2) {
+      const Polyline path(sparse_waypoints_);
+      const Vec2 p{state.x, state.y};
+      due = (path.point_at(path.project(p)) - p).norm() > sparse_deviation_;
+    }
+    if (due) replan_sparse(state, time);
+  }
+  if (algorithm_ == Algorithm::sparse_only) return tracker_.track(observation.state);
+
+  if (!have_dense_ || time - dense_time_ >= replan_period_ - 1e-9) {
+    PlanRequest request;
+    request.state = state;
+    request.guidance = use_sparse_guidance_ ? sparse_waypoints_ : route_->reference_path;
+    request.goal = route_->goal;
+    request.time = time;
+    dense_plan_ = dense_->plan(request);
+    tracker_.set_path(dense_plan_.waypoints);
+    // the tracker aims at the speed the plan expects about a second ahead
+    const size_t ahead = std::min(dense_plan_.trajectory.size() - 1,
+                                  static_cast<size_t>(std::lround(1.0 / dense_->model().config().dt)));
+    planned_speed_ = dense_plan_.trajectory[ahead].speed;
+    dense_time_ = time;
+    have_dense_ = true;
+  }
+  return tracker_.track(observation.state, planned_speed_);
+}
+
+PlanView PlannerController::plan_view() const {
+  PlanView view;
+  view.waypoints = algorithm_ == Algorithm::sparse_only ? sparse_waypoints_ : dense_plan_.waypoints;
+  for (const ModelState& s : dense_plan_.trajectory) view.predicted_path.push_back({s.x, s.y});
+  return view;
+}
+
+void register_planning_controllers(ControllerRegistry& registry) {
+  struct Entry {
+    const char* name;
+    PlannerController::Algorithm algorithm;
+    bool real_time;
+    const char* description;
+  };
+  using A = PlannerController::Algorithm;
+  const Entry entries[] = {
+      {"mppi-d+pid", A::mppi, false, "dense MPPI on the bicycle model over the terrain, PID tracking its waypoints"},
+      {"cem-d+pid", A::cem, false, "dense cross-entropy planner, PID tracking its waypoints"},
+      {"rlmppi-d+pid", A::rlmppi, false, "dense MPPI seeded by a rolled-out policy (RL+MPPI), PID tracking"},
+      {"mppi-d*+pid", A::mppi, true, "mppi-d+pid under the real-time budget (1/16)"},
+      {"cem-d*+pid", A::cem, true, "cem-d+pid under the real-time budget (1/16)"},
+      {"rlmppi-d*+pid", A::rlmppi, true, "rlmppi-d+pid under the real-time budget (1/16)"},
+      {"mppi-s+pid", A::sparse_only, false, "the sparse global MPPI planner alone, PID tracking its ~40 m waypoints"},
+  };
+  for (const Entry& e : entries) {
+    ControllerFactory f;
+    f.name = e.name;
+    f.description = e.description;
+    const std::string name = e.name;
+    const A algorithm = e.algorithm;
+    const bool real_time = e.real_time;
+    f.create = [name, algorithm, real_time] { return std::make_unique<PlannerController>(name, algorithm, real_time); };
+    registry.add(std::move(f));
+  }
+}
+
+}  // namespace offroad

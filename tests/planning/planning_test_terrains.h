@@ -1,0 +1,60 @@
+// Small terrains built directly for the planning tests: flat ground, planar slopes, a corridor.
+#pragma once
+
+#include <functional>
+
+#include "offroad/terrain.h"
+
+namespace offroad::testing {
+
+/// A square heightmap of `size` metres centred on the origin with heights z(x, y).
+inline Terrain surface(double size, double cell, const std::function<double(double, double)>& z) {
+  Terrain t;
+  Heightmap& h = t.heightmap;
+  h.nx = h.ny = static_cast<int>(size / cell) + 1;
+  h.cell = cell;
+  h.x0 = h.y0 = -size / 2;
+  h.z.resize(static_cast<size_t>(h.nx) * h.ny);
+  for (int iy = 0; iy < h.ny; ++iy)
+    for (int ix = 0; ix < h.nx; ++ix) h.at(ix, iy) = static_cast<float>(z(h.x0 + ix * cell, h.y0 + iy * cell));
+  return t;
+}
+
+inline Terrain flat(double size = 120.0) {
+  return surface(size, 1.0, [](double, double) { return 0.0; });
+}
+
+inline Obstacle boulder(double x, double y, double radius) {
+  Obstacle o;
+  o.shape = Obstacle::Shape::sphere;
+  o.kind = "boulder";
+  o.x = x;
+  o.y = y;
+  o.z = radius * 0.5;
+  o.size[0] = radius;
+  return o;
+}
+
+inline Obstacle wall(double x, double y, double half_length, double yaw) {
+  Obstacle o;
+  o.shape = Obstacle::Shape::box;
+  o.kind = "wall";
+  o.x = x;
+  o.y = y;
+  o.yaw = yaw;
+  o.size[0] = half_length;
+  o.size[1] = 0.3;
+  o.size[2] = 1.0;
+  return o;
+}
+
+/// A straight corridor along +x, walls at y = +-half_width, one boulder on its centre line at x = 25.
+inline Terrain corridor_with_boulder(double half_width = 6.0, double boulder_radius = 1.5) {
+  Terrain t = flat(120.0);
+  t.obstacles.push_back(wall(20.0, half_width, 35.0, 0.0));
+  t.obstacles.push_back(wall(20.0, -half_width, 35.0, 0.0));
+  t.obstacles.push_back(boulder(25.0, 0.0, boulder_radius));
+  return t;
+}
+
+}  // namespace offroad::testing
