@@ -1,6 +1,7 @@
 // The explicit list of built-in controllers: what exists is this one file.
 #include "control/tracking_controllers.h"
 #include "offroad/registry.h"
+#include "planning/planner_controllers.h"
 
 namespace offroad {
 
@@ -10,6 +11,7 @@ void register_builtin_controllers(ControllerRegistry& registry) {
                 [] { return std::make_unique<PathTrackingController>(PathTrackingController::Mode::reference_path); }});
   registry.add({"straight", "the PID tracker aimed straight at the goal (naive baseline)",
                 [] { return std::make_unique<PathTrackingController>(PathTrackingController::Mode::straight_to_goal); }});
+  register_planning_controllers(registry);
 }
 }  // namespace
 

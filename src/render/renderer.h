@@ -19,6 +19,10 @@ struct CameraOptions {
   int height = 64;
 };
 
+/// The OpenGL implementation rendering on this thread, e.g. "llvmpipe (LLVM 15.0.6, 256 bits), 4.5 (Compatibility
+/// Profile) Mesa 22.3.6", for run records; creates the thread's context if needed.
+std::string render_backend();
+
 class Renderer {
  public:
   /// Binds to `model` (uploads its meshes and heightfields to this thread's context).
@@ -33,6 +37,10 @@ class Renderer {
   Image depth(const mjData* data, int width, int height, const std::string& camera = "onboard");
   /// Colour image from the named camera in [0, 1], 3 channels.
   Image rgb(const mjData* data, int width, int height, const std::string& camera = "onboard");
+  /// Re-uploads heightfield `hfield_id` after the model's hfield_data changed (heightfields are
+  /// otherwise uploaded once, at the first render). Throws InputError for an unknown id.
+  void refresh_heightfield(int hfield_id);
+
   /// A BGR 8-bit frame for video from the named camera ("chase", "onboard", or "top").
   cv::Mat frame(const mjData* data, int width, int height, const std::string& camera);
 

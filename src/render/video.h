@@ -9,6 +9,7 @@
 #include <opencv2/core.hpp>
 
 #include "offroad/geometry.h"
+#include "offroad/observation.h"
 
 namespace offroad {
 
@@ -43,6 +44,10 @@ struct HudInfo {
 /// Draws the HUD onto a frame in place.
 void draw_hud(cv::Mat& frame, const HudInfo& info);
 /// Pastes `inset` (any size, resized to `fraction` of the frame width) into the frame's top-right corner.
+/// Grey insets are converted to BGR; small insets are enlarged with nearest-neighbour sampling.
 void draw_inset(cv::Mat& frame, const cv::Mat& inset, double fraction = 0.3);
+/// A BGR 8-bit picture of an observation image, e.g. for draw_inset: 3-channel colour as is,
+/// 1-channel depth colour-mapped with near bright and `max_depth` metres or farther dark.
+cv::Mat image_to_bgr(const Image& image, double max_depth = 30.0);
 
 }  // namespace offroad
