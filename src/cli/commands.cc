@@ -1,5 +1,6 @@
 #include "cli/commands.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -8,6 +9,7 @@
 #include "core/json_reader.h"
 #include "core/paths.h"
 #include "harness/evaluation.h"
+#include "harness/plugins.h"
 #include "harness/table.h"
 #include "harness/video_episode.h"
 #include "offroad/error.h"
@@ -21,6 +23,26 @@ namespace fs = std::filesystem;
 
 namespace {
 int g_exit_code = 0;
+
+/// Adds --plugin (repeatable) to a command; returns where the paths go.
+std::shared_ptr<std::vector<std::string>> add_plugin_option(CLI::App* cmd) {
+  auto plugins = std::make_shared<std::vector<std::string>>();
+  cmd->add_option("--plugin", *plugins, "load controllers from a plugin shared library (repeatable)");
+  return plugins;
+}
+
+/// Loads $OFFROAD_PLUGIN_PATH and then the --plugin files into the default registry, once each.
+void load_plugins(const std::vector<std::string>& files) {
+  static std::vector<std::string> loaded;
+  std::vector<std::string> all = plugins_from_environment();
+  all.insert(all.end(), files.begin(), files.end());
+  for (const auto& f : all) {
+    const std::string key = std::filesystem::absolute(f).lexically_normal().string();
+    if (std::find(loaded.begin(), loaded.end(), key) != loaded.end()) continue;
+    load_plugin(f, default_registry());
+    loaded.push_back(key);
+  }
+}
 
 /// --config takes inline JSON ("{...}") or a path to a JSON file.
 nlohmann::json parse_config(const std::string& text) {
@@ -41,7 +63,9 @@ const Route& route_at(const Suite& suite, int index) {
 
 void add_list(CLI::App& app) {
   auto* cmd = app.add_subcommand("list", "List controllers, suites and terrain presets");
-  cmd->callback([] {
+  auto plugins = add_plugin_option(cmd);
+  cmd->callback([=] {
+    load_plugins(*plugins);
     std::printf("controllers:\n");
     for (const auto& f : default_registry().factories())
       std::printf("  %-16s %s%s\n", f.name.c_str(), f.description.c_str(),
@@ -70,7 +94,9 @@ void add_eval(CLI::App& app) {
   cmd->add_option("--seed", *seed, "first seed K");
   cmd->add_option("--jobs", cfg->jobs, "episodes in parallel");
   cmd->add_option("--out", *out, "output folder for episodes.jsonl and summary.json");
+  auto plugins = add_plugin_option(cmd);
   cmd->callback([=] {
+    load_plugins(*plugins);
     cfg->controller_config = parse_config(*config_text);
     cfg->seed = *seed;
     cfg->out_dir = *out;
@@ -96,7 +122,9 @@ void add_table(CLI::App& app) {
   cmd->add_option("--jobs", cfg->jobs, "episodes in parallel");
   cmd->add_option("--out", cfg->out_dir, "output folder (default results/)");
   cmd->add_option("--name", cfg->name, "base name of the table files (default: table)");
+  auto plugins = add_plugin_option(cmd);
   cmd->callback([=] {
+    load_plugins(*plugins);
     cfg->seed = *seed;
     const TableResult result = run_table(*cfg, default_registry());
     std::printf("%s", result.markdown.c_str());
@@ -120,7 +148,9 @@ void add_render(CLI::App& app) {
   cmd->add_option("--seed", *seed, "episode seed");
   cmd->add_option("--width", cfg->width, "video width");
   cmd->add_option("--height", cfg->height, "video height");
+  auto plugins = add_plugin_option(cmd);
   cmd->callback([=] {
+    load_plugins(*plugins);
     cfg->controller_config = parse_config(*config_text);
     cfg->seed = *seed;
     const Suite s = load_suite(*suite);

@@ -2,6 +2,7 @@
 //
 // Every command validates its input first; bad input prints one line "offroad: error: ..." and exits 2.
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 
 #include <CLI/CLI.hpp>
@@ -13,6 +14,9 @@
 
 int main(int argc, char** argv) {
   offroad::set_command_line(argc, argv);
+  // llvmpipe would otherwise start rendering threads for every context; the harness already runs
+  // one episode per thread (docs/rendering.md). A user's own setting wins.
+  setenv("LP_NUM_THREADS", "0", 0);
   CLI::App app{"offroad-bench: off-road autonomous driving benchmark on MuJoCo"};
   app.require_subcommand(1);
   app.set_version_flag("--version", offroad::kVersion);

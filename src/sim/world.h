@@ -42,6 +42,11 @@ struct WorldOptions {
   double stuck_progress_m = 1.0;    ///< minimum progress along the route within that window
   double rollover_angle = 1.2;      ///< radians of roll or pitch treated as a rollover (~70 deg)
   double damage_speed = 4.0;        ///< m/s of closing speed into an obstacle that disables the car
+  /// The visual heightfield (what cameras draw) samples the terrain every this many cells, so
+  /// rendering draws fewer triangles; collisions always use the full-resolution heightfield.
+  int visual_hfield_stride = 2;
+  /// MJCF text used instead of models/vehicle.xml when non-empty (tests, vehicle variants).
+  std::string vehicle_mjcf;
 };
 
 /// What one control step did.
@@ -91,7 +96,8 @@ class World {
   Outcome outcome() const { return outcome_; }
   const Action& previous_action() const { return previous_action_; }
 
-  /// For renderers and tests. The model is never modified after construction.
+  /// For renderers and tests. Nothing a renderer reads is modified after construction (the brakes
+  /// write the wheel joints' dof_frictionloss each control step).
   const mjModel* model() const { return model_; }
   mjData* data() { return data_; }
   const mjData* data() const { return data_; }
