@@ -14,14 +14,14 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Run {
+struct CommandResult {
   int code = -1;
   std::string output;
 };
 
-Run run(const std::string& args, const std::string& env = "") {
+CommandResult run(const std::string& args, const std::string& env = "") {
   const std::string cmd = env + (env.empty() ? "" : " ") + OFFROAD_BINARY + std::string(" ") + args + " 2>&1";
-  Run r;
+  CommandResult r;
   FILE* pipe = popen(cmd.c_str(), "r");
   std::array<char, 4096> buf{};
   while (fgets(buf.data(), buf.size(), pipe)) r.output += buf.data();
@@ -37,7 +37,7 @@ fs::path temp_dir(const std::string& name) {
   return dir;
 }
 
-void expect_input_error(const Run& r, const std::string& needle) {
+void expect_input_error(const CommandResult& r, const std::string& needle) {
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("offroad: error:"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find(needle), std::string::npos) << "expected \"" << needle << "\" in: " << r.output;
@@ -77,7 +77,7 @@ TEST(Cli, MalformedSuiteFilesNameFileAndField) {
     std::ofstream(dir / "range.json") << text;
   }
   const fs::path out = dir / "out";
-  const Run r = run("eval --controller pid --suite " + (dir / "range.json").string() + " --out " + out.string());
+  const CommandResult r = run("eval --controller pid --suite " + (dir / "range.json").string() + " --out " + out.string());
   expect_input_error(r, "goal_radius");
   EXPECT_NE(r.output.find("range.json"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out / "summary.json"));
@@ -91,14 +91,14 @@ TEST(Cli, VehicleModelThatFailsToCompileShowsMujocosMessage) {
   {
     std::ofstream(dir / "models" / "vehicle.xml", std::ios::app) << "<unclosed";
   }
-  const Run r = run("eval --controller pid --suite hybrid --routes 1", "OFFROAD_DATA_DIR=" + dir.string());
+  const CommandResult r = run("eval --controller pid --suite hybrid --routes 1", "OFFROAD_DATA_DIR=" + dir.string());
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("offroad: error:"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("vehicle"), std::string::npos) << r.output;
 }
 
 TEST(Cli, ListShowsControllersSuitesAndPresets) {
-  const Run r = run("list");
+  const CommandResult r = run("list");
   EXPECT_EQ(r.code, 0) << r.output;
   for (const char* name : {"pid", "straight", "hybrid", "obstacles", "slopes", "train", "flat"})
     EXPECT_NE(r.output.find(name), std::string::npos) << name << " missing from: " << r.output;
