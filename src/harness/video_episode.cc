@@ -24,7 +24,8 @@ EpisodeRecord render_episode_video(const VideoConfig& config, const ControllerRe
   auto observer = [&](const World& world, const Observation&, const Action& action, const Controller& c) {
     if (!renderer) renderer = std::make_unique<Renderer>(world.model(), config.width, config.height);
     cv::Mat frame = renderer->frame(world.data(), config.width, config.height, "chase");
-    draw_inset(frame, renderer->frame(world.data(), inset_w, inset_h, "onboard"));
+    // the inset is what a camera-based student sees: the onboard depth observation
+    draw_inset(frame, image_to_bgr(renderer->depth(world.data(), inset_w, inset_h)));
     const VehicleState s = world.state();
     HudInfo hud;
     hud.time = s.time;

@@ -1,0 +1,74 @@
+#include "learning/tadpo.h"
+
+#include "offroad/error.h"
+
+namespace offroad::learning {
+
+ActorCriticTeacher::ActorCriticTeacher(const ActorCritic& network, bool privileged)
+    : network_(network), privileged_(privileged) {}
+
+ActorCriticOutput ActorCriticTeacher::evaluate(const ObservationBatch& observations, bool with_value) const {
+  if (privileged_) {
+    if (observations.privileged.rows() != network_.layout().vector_size)
+      throw InputError("teacher: the environment's privileged observation has " +
+                       std::to_string(observations.privileged.rows()) + " values, the teacher network expects " +
+                       std::to_string(network_.layout().vector_size));
+    return network_.forward(network_.normalize(observations.privileged), nn::Matrix(), nullptr, with_value);
+  }
+  return network_.forward(network_.normalize(observations.vector), observations.image, nullptr, with_value);
+}
+
+TeacherPolicy::Decision ActorCriticTeacher::act(const ObservationBatch& observations, Rng& rng) {
+  const ActorCriticOutput out = evaluate(observations, true);
+  Decision d;
+  d.actions = network_.distribution().sample(out.mean, rng);
+  d.log_probs = network_.distribution().log_prob(out.mean, d.actions);
+  d.values = out.value;
+  return d;
+}
+
+nn::RowVector ActorCriticTeacher::value(const ObservationBatch& observations) {
+  return evaluate(observations, true).value;
+}
+
+TeacherData fill_teacher_buffer(VecEnv& env, TeacherPolicy& teacher, int steps_per_env, double gamma, double lambda,
+                                uint64_t seed) {
+  const int n = env.num_envs();
+  TeacherData data{RolloutBuffer(steps_per_env, n, env.layout(), env.action_size()), {}};
+  Rng rng(derive_seed(seed, {hash_name("teacher-actions")}));
+  ObservationBatch obs = env.reset_all(derive_seed(seed, {hash_name("teacher-envs")}));
+  for (int t = 0; t < steps_per_env; ++t) {
+    TeacherPolicy::Decision decision = teacher.act(obs, rng);
+    OFFROAD_CHECK(decision.actions.rows() == env.action_size() && decision.actions.cols() == n &&
+                      decision.log_probs.cols() == n && decision.values.cols() == n,
+                  "teacher decision has the wrong shape");
+    VecStep step = env.step(decision.actions.cwiseMax(-1.0f).cwiseMin(1.0f));
+    nn::RowVector final_values = nn::RowVector::Zero(n);
+    bool any_truncated = false;
+    for (int e = 0; e < n; ++e) any_truncated |= step.truncated[e] != 0;
+    if (any_truncated) final_values = teacher.value(step.final_observations);
+    data.buffer.add(t, obs, decision.actions, decision.log_probs, decision.values, step, final_values);
+    data.episodes.insert(data.episodes.end(), step.finished.begin(), step.finished.end());
+    obs = std::move(step.observations);
+  }
+  data.buffer.compute_advantages(teacher.value(obs), gamma, lambda);
+  return data;
+}
+
+std::vector<MinibatchSource> tadpo_schedule(int student_minibatches, int teacher_minibatches, double p, Rng& rng) {
+  if (!(p >= 0.0 && p <= 1.0)) throw InputError("tadpo: teacher probability p = " + std::to_string(p) + " must be in [0, 1]");
+  std::vector<MinibatchSource> order;
+  int students = student_minibatches, teachers = teacher_minibatches;
+  while (students > 0) {
+    if (teachers > 0 && rng.uniform() < p) {
+      order.push_back(MinibatchSource::teacher);
+      --teachers;
+    } else {
+      order.push_back(MinibatchSource::student);
+      --students;
+    }
+  }
+  return order;
+}
+
+}  // namespace offroad::learning

@@ -1,0 +1,66 @@
+// TADPO's teacher side (METHOD.md, "TADPO, exactly"): a frozen teacher policy, the teacher buffer it
+// fills once while the *student's* observations are recorded, and the order in which an update
+// interleaves teacher and student minibatches. The update itself is PpoTrainer's (trainer.h).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "learning/actor_critic.h"
+#include "learning/rollout.h"
+#include "learning/vec_env.h"
+
+namespace offroad::learning {
+
+/// A policy that acts for the teacher buffer: actions sampled from mu(. | s_teacher), their
+/// log-probabilities and the teacher's critic values. It reads whichever observation part it needs
+/// (an actor-critic teacher: the privileged vector).
+class TeacherPolicy {
+ public:
+  struct Decision {
+    nn::Matrix actions;       ///< action_size x n
+    nn::RowVector log_probs;  ///< log mu(a | s_teacher)
+    nn::RowVector values;     ///< V_teacher(s_teacher)
+  };
+  virtual ~TeacherPolicy() = default;
+  virtual Decision act(const ObservationBatch& observations, Rng& rng) = 0;
+  virtual nn::RowVector value(const ObservationBatch& observations) = 0;
+};
+
+/// A trained actor-critic as a frozen teacher. With `privileged` it reads the observations'
+/// privileged part as its vector observation (and no image); otherwise the ordinary parts.
+class ActorCriticTeacher : public TeacherPolicy {
+ public:
+  ActorCriticTeacher(const ActorCritic& network, bool privileged);
+  Decision act(const ObservationBatch& observations, Rng& rng) override;
+  nn::RowVector value(const ObservationBatch& observations) override;
+
+ private:
+  ActorCriticOutput evaluate(const ObservationBatch& observations, bool with_value) const;
+  const ActorCritic& network_;
+  bool privileged_;
+};
+
+/// The teacher buffer: raw student observations (vector, image) and privileged ones, the teacher's
+/// actions, log mu, teacher values, rewards, episode starts, and GAE advantages / lambda-returns
+/// computed with the teacher's critic.
+struct TeacherData {
+  RolloutBuffer buffer;
+  std::vector<EpisodeSummary> episodes;  ///< the teacher's episodes that ended while filling
+};
+
+/// Lets the frozen teacher drive `env` for `steps_per_env` steps per env (starting from
+/// reset_all(seed)), actions sampled with an Rng seeded from `seed`; the actions sent to the env are
+/// clipped to [-1, 1], the stored ones are the samples (whose log mu is stored).
+TeacherData fill_teacher_buffer(VecEnv& env, TeacherPolicy& teacher, int steps_per_env, double gamma, double lambda,
+                                uint64_t seed);
+
+enum class MinibatchSource { student, teacher };
+
+/// The order of one TADPO epoch's minibatches: while student minibatches remain, the next one is a
+/// teacher minibatch with probability p (one uniform draw from `rng` each) as long as teacher
+/// minibatches remain, otherwise a student one; the epoch ends when the student minibatches are
+/// used up (teacher minibatches left over are not used in that epoch).
+std::vector<MinibatchSource> tadpo_schedule(int student_minibatches, int teacher_minibatches, double p, Rng& rng);
+
+}  // namespace offroad::learning

@@ -1,0 +1,91 @@
+// PPO (CleanRL / SB3 semantics) and TADPO in one trainer: an iteration collects an on-policy
+// rollout of the student on a VecEnv, computes GAE with the student's critic, then runs n_epochs of
+// minibatch updates. Without teacher data every minibatch is a PPO minibatch; with teacher data
+// (set_teacher_data) the minibatches follow tadpo_schedule() and teacher minibatches use the TAD
+// loss (losses.h). One Adam step with global grad-norm clipping per minibatch.
+#pragma once
+
+#include <chrono>
+#include <deque>
+#include <optional>
+#include <ostream>
+
+#include "learning/actor_critic.h"
+#include "learning/losses.h"
+#include "learning/nn/optim.h"
+#include "learning/rollout.h"
+#include "learning/tadpo.h"
+#include "learning/training_log.h"
+#include "learning/vec_env.h"
+
+namespace offroad::learning {
+
+/// Every PPO hyperparameter (defaults: METHOD.md's, which are SB3's).
+struct PpoConfig {
+  long long total_steps = 1'000'000;  ///< environment steps (sets the number of iterations)
+  int steps_per_env = 128;            ///< rollout length per env per iteration
+  int epochs = 10;
+  int minibatch_size = 256;
+  double learning_rate = 3e-4;
+  bool anneal_learning_rate = true;   ///< linear decay to 0 over the iterations
+  double gamma = 0.99;
+  double gae_lambda = 0.95;
+  PpoLossConfig loss;
+  double max_grad_norm = 0.5;
+  double target_kl = 0.0;             ///< > 0: stop the update when a minibatch's approx-KL exceeds it
+  int stats_window = 100;             ///< episodes averaged for the logged return / success rate
+  uint64_t seed = 0;
+};
+/// Throws InputError naming the field if a hyperparameter is out of range.
+void validate(const PpoConfig& config);
+nlohmann::json to_json(const PpoConfig& config);
+
+/// TADPO's own hyperparameters (METHOD.md).
+struct TadpoConfig {
+  TadLossConfig loss;
+  double teacher_probability = 0.5;  ///< p
+  int teacher_steps_per_env = 1024;  ///< the teacher buffer holds this x num_envs transitions
+};
+nlohmann::json to_json(const TadpoConfig& config);
+
+class PpoTrainer {
+ public:
+  /// `env` and `policy` must outlive the trainer; the envs are reset here from the config's seed.
+  PpoTrainer(VecEnv& env, ActorCritic& policy, const PpoConfig& config);
+
+  /// Makes the update TADPO's. The teacher buffer's layout must match the env's.
+  void set_teacher_data(TeacherData data, const TadpoConfig& config);
+  bool has_teacher() const { return teacher_.has_value(); }
+
+  /// One rollout and one update.
+  IterationStats iterate();
+  /// Iterates until total_steps, appending each iteration to `log` and printing progress_line()
+  /// to `progress` (either may be null).
+  void train(TrainingLog* log, std::ostream* progress);
+
+  long long total_iterations() const { return total_iterations_; }
+  long long iteration() const { return iteration_; }
+  long long env_steps() const { return env_steps_; }
+  const RolloutBuffer& rollout() const { return buffer_; }
+  const PpoConfig& config() const { return config_; }
+
+ private:
+  void collect_rollout(IterationStats& stats);
+  void update(IterationStats& stats);
+  nn::RowVector values_of(const ObservationBatch& raw) const;
+
+  VecEnv& env_;
+  ActorCritic& policy_;
+  PpoConfig config_;
+  nn::Adam optimizer_;
+  RolloutBuffer buffer_;
+  ObservationBatch observations_;
+  Rng action_rng_, minibatch_rng_, schedule_rng_;
+  std::optional<TeacherData> teacher_;
+  TadpoConfig tadpo_;
+  std::deque<EpisodeSummary> recent_;
+  long long total_iterations_ = 0, iteration_ = 0, env_steps_ = 0, episodes_ = 0;
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace offroad::learning

@@ -1,0 +1,61 @@
+// Training logs with the same keys for every algorithm: a per-iteration CSV, a learning-curve PNG
+// (return and success rate against environment steps) and a one-line terminal progress report.
+#pragma once
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace offroad::learning {
+
+/// One training iteration. Losses an algorithm does not have are NaN (written as empty CSV cells).
+struct IterationStats {
+  long long iteration = 0;
+  long long env_steps = 0;          ///< cumulative
+  long long episodes = 0;           ///< cumulative episodes finished
+  double episodic_return = 0.0;     ///< mean over the last `window` finished episodes (NaN if none yet)
+  double episodic_length = 0.0;
+  double success_rate = 0.0;        ///< over the same window
+  double policy_loss = 0.0;         ///< PPO clipped surrogate, mean over student minibatches
+  double value_loss = 0.0;
+  double entropy = 0.0;
+  double tad_loss = 0.0;            ///< L_TAD, mean over teacher minibatches
+  double approx_kl = 0.0;
+  double clip_fraction = 0.0;
+  double explained_variance = 0.0;
+  double learning_rate = 0.0;
+  int student_minibatches = 0;
+  int teacher_minibatches = 0;
+  double steps_per_second = 0.0;    ///< environment steps per wall-clock second, whole iteration
+  double wall_time_s = 0.0;         ///< cumulative
+};
+
+/// The CSV column names, in order.
+const std::vector<std::string>& iteration_csv_keys();
+/// One CSV row (no newline) in iteration_csv_keys() order.
+std::string iteration_csv_row(const IterationStats& stats);
+
+/// "iter 3/10 | steps 3072/10240 | return 1.23 | success 0.40 | 2345 steps/s | ETA 0:00:03".
+std::string progress_line(const IterationStats& stats, long long total_iterations, long long total_steps);
+
+/// Draws return (left axis) and success rate (right axis, [0, 1]) against env steps and writes a
+/// PNG. Throws InputError naming the file if it cannot be written.
+void write_learning_curve(const std::vector<IterationStats>& history, const std::string& title,
+                          const std::filesystem::path& file);
+
+/// Appends iterations to a CSV file (header written on open) and keeps them for the curve.
+class TrainingLog {
+ public:
+  /// Truncates `csv_file` and writes the header. Throws InputError naming it on failure.
+  explicit TrainingLog(const std::filesystem::path& csv_file);
+  void append(const IterationStats& stats);
+  const std::vector<IterationStats>& history() const { return history_; }
+
+ private:
+  std::filesystem::path file_;
+  std::ofstream out_;
+  std::vector<IterationStats> history_;
+};
+
+}  // namespace offroad::learning

@@ -1,0 +1,117 @@
+// The driving environment: observation layouts, reward signs, and PPO learning to drive short
+// routes on the flat preset from the privileged observation.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "core/thread_pool.h"
+#include "learning/driving_env.h"
+#include "learning/trainer.h"
+
+namespace offroad::learning {
+namespace {
+
+RouteOptions short_routes() {
+  RouteOptions o;
+  o.min_length_m = 30.0;
+  o.max_length_m = 60.0;
+  o.time_base_s = 10.0;
+  o.time_speed_mps = 3.0;
+  return o;
+}
+
+std::shared_ptr<const std::vector<DrivingRoute>> flat_routes(int count) {
+  static std::map<int, std::shared_ptr<const std::vector<DrivingRoute>>> cache;
+  auto& routes = cache[count];
+  if (!routes)
+    routes = std::make_shared<const std::vector<DrivingRoute>>(random_routes("flat", count, 1, short_routes(), 42));
+  return routes;
+}
+
+// Steers towards the third dense waypoint (the teacher observation's entries 8 + 2k, 9 + 2k) at a
+// fixed throttle.
+std::vector<float> follow_waypoints(const std::vector<float>& teacher, float throttle) {
+  const double x = teacher[8 + 4], y = teacher[9 + 4];
+  return {static_cast<float>(std::clamp(2.0 * std::atan2(y, x), -1.0, 1.0)), throttle};
+}
+
+TEST(DrivingEnv, ObservationsHaveTheDeclaredLayout) {
+  DrivingEnvConfig config;
+  config.observation = DrivingObservationKind::student;
+  config.privileged_teacher = true;
+  DrivingEnv env(flat_routes(4), config);
+  const ObservationLayout layout = env.layout();
+  EXPECT_EQ(layout.vector_size, 8 + 4);
+  EXPECT_EQ(layout.image_size(), 2 * 64 * 64);
+  EXPECT_EQ(layout.privileged_size, 8 + 20 + 3 + 15 * 15);
+  EnvObservation obs = env.reset(1);
+  ASSERT_EQ(obs.vector.size(), 12u);
+  ASSERT_EQ(obs.image.size(), 2u * 64 * 64);
+  ASSERT_EQ(obs.privileged.size(), size_t(layout.privileged_size));
+  for (float v : obs.image) ASSERT_TRUE(v >= 0.0f && v <= 1.0f);
+  // The first sparse waypoint is ahead of the vehicle (routes start facing along the path).
+  EXPECT_GT(obs.vector[8], 0.0f);
+  // On flat ground the height patch is uniform.
+  for (int i = 31; i < layout.privileged_size; ++i) EXPECT_NEAR(obs.privileged[i], obs.privileged[31], 1e-3);
+  float contrast = 0.0f;
+  for (int k = 0; k < 5; ++k) {
+    EnvStep step = env.step(follow_waypoints(obs.privileged, 0.6f));
+    obs = step.observation;
+  }
+  for (size_t i = 0; i < 64 * 64; ++i) contrast = std::max(contrast, std::abs(obs.image[i] - obs.image[i + 64 * 64]));
+  EXPECT_GT(contrast, 0.0f) << "the stacked frames differ once the vehicle moves";
+}
+
+TEST(DrivingEnv, RewardsProgressAndEndsEpisodes) {
+  DrivingEnvConfig config;
+  DrivingEnv env(flat_routes(4), config);
+  EnvObservation obs = env.reset(3);
+  double driving = 0.0, idle = 0.0;
+  bool ended = false, success = false;
+  for (int t = 0; t < 600 && !ended; ++t) {
+    EnvStep step = env.step(follow_waypoints(obs.vector, 0.7f));
+    driving += step.reward;
+    ended = step.terminated || step.truncated;
+    success = step.success;
+    obs = step.observation;
+  }
+  EXPECT_TRUE(ended);
+  EXPECT_TRUE(success) << "a waypoint follower finishes a short flat route";
+  EXPECT_GT(driving, config.reward.success_bonus + 0.5 * config.reward.progress_coef * 30.0);
+  obs = env.reset(3);
+  for (int t = 0; t < 30; ++t) idle += env.step({0.0f, 0.0f}).reward;
+  EXPECT_NEAR(idle, 0.0, 0.05);
+}
+
+TEST(DrivingLearning, PpoOnPrivilegedObservationRaisesTheReturn) {
+  ThreadPool pool(2);
+  DrivingEnvConfig config;
+  config.height_patch_size = 5;
+  auto envs = make_driving_envs(flat_routes(8), config, 8, &pool);
+  ActorCriticConfig network;
+  network.initial_log_std = -0.5;
+  ActorCritic policy(envs->layout(), 2, network, 1);
+  PpoConfig ppo;
+  ppo.steps_per_env = 128;
+  ppo.total_steps = 8LL * 128 * 16;
+  ppo.minibatch_size = 256;
+  ppo.learning_rate = 1e-3;
+  ppo.seed = 2;
+  PpoTrainer trainer(*envs, policy, ppo);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<IterationStats> history;
+  while (trainer.iteration() < trainer.total_iterations()) history.push_back(trainer.iterate());
+  // The first iterations' episodes are the untrained policy's (the first may have none finished).
+  const IterationStats& early = std::isfinite(history[0].episodic_return) ? history[0] : history[1];
+  const IterationStats& last = history.back();
+  std::printf("flat driving: return %.2f -> %.2f, success %.2f -> %.2f in %.1f s\n", early.episodic_return,
+              last.episodic_return, early.success_rate, last.success_rate,
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  ASSERT_TRUE(std::isfinite(early.episodic_return));
+  EXPECT_GT(last.episodic_return, early.episodic_return + 6.0);
+  EXPECT_GT(last.success_rate, early.success_rate + 0.3);
+}
+
+}  // namespace
+}  // namespace offroad::learning
