@@ -121,7 +121,7 @@ void add_table(CLI::App& app) {
   cmd->add_option("--seed", *seed, "first seed");
   cmd->add_option("--jobs", cfg->jobs, "episodes in parallel");
   cmd->add_option("--out", cfg->out_dir, "output folder (default results/)");
-  cmd->add_option("--name", cfg->name, "base name of the table files (default: table)");
+  cmd->add_option("--name", cfg->name, "base name of the table files (default: table, or the row set, e.g. model_based)");
   auto plugins = add_plugin_option(cmd);
   cmd->callback([=] {
     load_plugins(*plugins);

@@ -191,7 +191,16 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
     if (jr.contains("error")) md << "| ↳ **" << jr["name"].get<std::string>() << " failed**: " << jr["error"].get<std::string>() << " |\n";
   }
   result.markdown = md.str();
-  const auto base = config.out_dir / config.name;
+  std::string name = config.name;
+  if (name.empty()) {
+    bool is_set = false;
+    for (const auto& r : load_table_rows())
+      for (const auto& s : r.sets) is_set = is_set || s == config.rows;
+    name = config.rows.empty() || config.rows == "all" ? "table" : is_set ? config.rows : "table_custom";
+    for (auto& c : name)
+      if (c == '-') c = '_';
+  }
+  const auto base = config.out_dir / name;
   write_file_atomic(base.string() + ".md", result.markdown);
   write_file_atomic(base.string() + ".json", result.json.dump(2) + "\n");
   write_file_atomic(base.string() + ".csv", csv.str());

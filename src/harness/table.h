@@ -34,7 +34,9 @@ struct TableConfig {
   uint64_t seed = 0;
   int jobs = 2;
   std::filesystem::path out_dir = "results";
-  std::string name = "table";
+  /// Base name of the files; empty: "table" for all rows, the row set's name ("model_based") for a
+  /// set, "table_custom" for a list of rows.
+  std::string name;
 };
 
 struct TableResult {
