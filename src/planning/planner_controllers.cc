@@ -71,8 +71,10 @@ PlannerController::PlannerController(std::string name, Algorithm algorithm, bool
   parameters_.number("replan_period", 0.2, 0.01, 60.0, "seconds between dense replans (>= 5 Hz by default)")
       .number("sparse_replan_period", 10.0, 0.1, 1000.0, "seconds between sparse replans")
       .number("sparse_deviation", 8.0, 0.5, 1000.0, "metres off the sparse waypoints that force a sparse replan")
-      .string("guidance", "route", {"route", "sparse"},
-              "what the dense planner follows: the route's reference path or MPPI-s waypoints");
+      // the paper's hierarchy: the dense planner follows the sparse planner's waypoints; "route" (the
+      // A* reference path) is kept for ablations, and makes every dense planner near-perfect
+      .string("guidance", "sparse", {"route", "sparse"},
+              "what the dense planner follows: MPPI-s waypoints (the paper's hierarchy) or the route's reference path");
   PidTracker::declare(parameters_);
   if (algorithm_ != Algorithm::sparse_only) {
     dense_ = make_dense(algorithm_, name_, real_time_budget);

@@ -108,6 +108,8 @@ void ModelConfig::declare(Parameters& p, double default_dt, double default_targe
   p.number("dt", default_dt, 0.01, 5.0, "planning model time step, seconds")
       .number("target_speed", default_target_speed, 0.5, 40.0, "desired speed, m/s")
       .number("max_grade_deg", d.max_grade_deg, 1.0, 60.0, "grades along the heading beyond this are penalised")
+      .number("max_lateral_accel", d.max_lateral_acceleration, 0.5, 20.0,
+              "tyre grip: the model's path curvature is capped at this / v^2, m/s^2")
       .number("rollover_limit_ratio", d.rollover_limit_ratio, 0.05, 2.0,
               "tip ratio (lateral over tip-limit acceleration) beyond which the rollover limit term applies")
       .number("body_half_width", d.body_half_width, 0.1, 5.0, "vehicle half width for the obstacle footprint, m")
@@ -135,6 +137,7 @@ ModelConfig ModelConfig::from(const Parameters& p, const VehicleInfo& vehicle) {
   c.dt = p.get_number("dt");
   c.target_speed = p.get_number("target_speed");
   c.max_grade_deg = p.get_number("max_grade_deg");
+  c.max_lateral_acceleration = p.get_number("max_lateral_accel");
   c.rollover_limit_ratio = p.get_number("rollover_limit_ratio");
   c.body_half_width = p.get_number("body_half_width");
   c.body_half_length = p.get_number("body_half_length");
@@ -177,6 +180,8 @@ void RolloutBatch::start(const PlanningModel& model, const ModelState& s0, const
   amax_ = static_cast<float>(veh.max_acceleration);
   dmax_ = static_cast<float>(veh.max_deceleration);
   vmax_ = static_cast<float>(veh.max_speed);
+  alat_ = static_cast<float>(c.max_lateral_acceleration);
+  inv_taper_ = static_cast<float>(1.0 / (c.drive_taper_fraction * veh.max_speed));
   // static tip-over limit of a rigid vehicle: lateral acceleration g * (track / 2) / cg height
   tip_ = static_cast<float>(kGravity * veh.track / (2.0 * veh.cg_height));
   tx_ = static_cast<float>(target.target.x);
@@ -262,15 +267,20 @@ void RolloutBatch::step(const float* steer_p, const float* throttle_p) {
   const float dt = dt_;
 
   // steering follows the command at a limited rate; the acceleration is the throttle's (asymmetric
-  // drive and brake limits) minus gravity along the heading
+  // drive and brake limits; the drive torque tapers to zero at top speed, as the MuJoCo vehicle's
+  // does) minus gravity along the heading
   st_ += (u_s - st_).min(steer_step_).max(-steer_step_);
-  tmp_a_ = (u_t > 0.0f).select(u_t * amax_, u_t * dmax_) - kGravity * grade_ * (1.0f + grade_.square()).rsqrt();
+  tmp_a_ = (u_t > 0.0f).select(u_t * amax_ * ((vmax_ - v_) * inv_taper_).max(0.0f).min(1.0f), u_t * dmax_) -
+           kGravity * grade_ * (1.0f + grade_.square()).rsqrt();
   v_ = (v_ + tmp_a_ * dt).max(0.0f).min(vmax_);
   // curvature of the bicycle, heading rotated by the small angle v * kappa * dt without trig calls
-  tmp_b_ = pade_tan(st_ * max_steer_) * inv_wheelbase_;   // kappa
+  tmp_b_ = pade_tan(st_ * max_steer_) * inv_wheelbase_;   // commanded kappa (the rollover term's)
   x_ += v_ * c_ * dt;
   y_ += v_ * s_ * dt;
-  tmp_c_ = v_ * tmp_b_ * dt;                                // heading change
+  // the tyres cannot give more than alat of lateral acceleration: at speed the real vehicle
+  // understeers, so the path's curvature is capped at alat / v^2 (model-vs-MuJoCo test)
+  tmp_c_ = alat_ / (v_.square() + 1e-3f);
+  tmp_c_ = v_ * tmp_b_.max(-tmp_c_).min(tmp_c_) * dt;       // heading change
   {
     const auto d2 = tmp_c_.square();
     const auto cd = 1.0f - d2 * (0.5f - d2 * (1.0f / 24.0f));

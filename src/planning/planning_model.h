@@ -82,6 +82,10 @@ struct ModelConfig {
   double dt = 0.1;                    ///< model time step, seconds
   double target_speed = 6.0;          ///< m/s
   double max_grade_deg = 22.0;        ///< grades along the heading beyond this are penalised
+  double max_lateral_acceleration = 6.5;  ///< tyre grip, m/s^2 (measured on the MuJoCo vehicle: ~6.7)
+  /// The drive torque is full up to (1 - this) * max_speed and falls linearly to zero at max_speed,
+  /// as models/vehicle.xml's offroad_taper_fraction makes the MuJoCo vehicle's.
+  double drive_taper_fraction = 0.3;
   double rollover_limit_ratio = 0.7;  ///< tip ratio beyond which the rollover limit term applies
   double body_half_width = 0.95;      ///< metres; the footprint is three circles of this radius + margin
   double body_half_length = 2.3;      ///< metres
@@ -149,7 +153,7 @@ class RolloutBatch {
   int count_ = 0;
   bool record_ = false;
   // model constants for this batch, in float
-  float dt_ = 0, steer_step_ = 0, max_steer_ = 0, inv_wheelbase_ = 0, amax_ = 0, dmax_ = 0, vmax_ = 0, tip_ = 0;
+  float dt_ = 0, alat_ = 0, inv_taper_ = 0, steer_step_ = 0, max_steer_ = 0, inv_wheelbase_ = 0, amax_ = 0, dmax_ = 0, vmax_ = 0, tip_ = 0;
   float tx_ = 0, ty_ = 0, lx_ = 0, ly_ = 0, ldx_ = 1, ldy_ = 0, vt_ = 0, max_grade_ = 0, roll_limit_ = 0;
   float radius_ = 0, circle_offset_ = 0, inv_inflation_ = 0;
   // state
