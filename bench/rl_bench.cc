@@ -1,15 +1,24 @@
 // Environment steps per second of the DrivingEnv on 2 threads (8 envs), for the privileged teacher
-// observation (no rendering) and the camera student observation (2 x 64x64 depth per step), on short
-// routes of the flat preset. items_per_second = env steps/s. Policy inference is not included.
+// observation (no rendering; dense waypoints from the reference path or from MPPI-d at two budgets)
+// and the camera student observation (one 64x64 depth render per env step, MPPI-s waypoints), on
+// short routes of the flat preset and on train-suite routes. items_per_second = env steps/s. Policy
+// inference is not included there; BM_StudentInference / BM_TeacherInference time one action on one
+// core (items_per_second = actions/s).
+//
+// Run as `rl_bench` (it sets LP_NUM_THREADS=0 itself, like the CLI).
 #include <benchmark/benchmark.h>
+
+#include <cstdlib>
 
 #include "core/thread_pool.h"
 #include "learning/driving_env.h"
+#include "learning/policy_checkpoint.h"
+#include "scenario/suite.h"
 
 namespace offroad::learning {
 namespace {
 
-std::shared_ptr<const std::vector<DrivingRoute>> bench_routes() {
+std::shared_ptr<const std::vector<DrivingRoute>> flat_routes() {
   static auto routes = [] {
     RouteOptions o;
     o.min_length_m = 30.0;
@@ -19,11 +28,19 @@ std::shared_ptr<const std::vector<DrivingRoute>> bench_routes() {
   return routes;
 }
 
-void run(benchmark::State& state, DrivingObservationKind kind) {
+// The first 8 routes of the train suite (8 distinct terrains: every reset rebuilds a World).
+std::shared_ptr<const std::vector<DrivingRoute>> train_routes() {
+  static auto routes = [] {
+    Suite suite = load_suite("train");
+    suite.routes.resize(8);
+    return std::make_shared<const std::vector<DrivingRoute>>(routes_from_suite(suite));
+  }();
+  return routes;
+}
+
+void run(benchmark::State& state, std::shared_ptr<const std::vector<DrivingRoute>> routes, DrivingEnvConfig config) {
   ThreadPool pool(2);
-  DrivingEnvConfig config;
-  config.observation = kind;
-  auto envs = make_driving_envs(bench_routes(), config, 8, &pool);
+  auto envs = make_driving_envs(routes, config, 8, &pool);
   envs->reset_all(1);
   nn::Matrix actions(2, envs->num_envs());
   for (int e = 0; e < envs->num_envs(); ++e) actions.col(e) << 0.1f * (e % 3 - 1), 0.6f;
@@ -31,13 +48,69 @@ void run(benchmark::State& state, DrivingObservationKind kind) {
   state.SetItemsProcessed(state.iterations() * envs->num_envs());
 }
 
-void BM_DrivingEnvTeacherObservation(benchmark::State& state) { run(state, DrivingObservationKind::teacher); }
-void BM_DrivingEnvStudentObservation(benchmark::State& state) { run(state, DrivingObservationKind::student); }
+DrivingEnvConfig teacher(DenseSource source, long long budget = 400000) {
+  DrivingEnvConfig c;
+  c.observation = DrivingObservationKind::teacher;
+  c.inputs.dense_source = source;
+  c.inputs.dense_budget = budget;
+  return c;
+}
 
-BENCHMARK(BM_DrivingEnvTeacherObservation)->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
-BENCHMARK(BM_DrivingEnvStudentObservation)->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+DrivingEnvConfig student() {
+  DrivingEnvConfig c;
+  c.observation = DrivingObservationKind::student;
+  return c;
+}
+
+void BM_TeacherReferenceGuidance(benchmark::State& s) { run(s, flat_routes(), teacher(DenseSource::reference)); }
+void BM_TeacherMppiGuidance(benchmark::State& s) { run(s, flat_routes(), teacher(DenseSource::mppi)); }
+void BM_TeacherMppiGuidanceRealTimeBudget(benchmark::State& s) {
+  run(s, flat_routes(), teacher(DenseSource::mppi, 25000));
+}
+void BM_StudentObservation(benchmark::State& s) { run(s, flat_routes(), student()); }
+void BM_StudentReferenceWaypoints(benchmark::State& s) {
+  DrivingEnvConfig c = student();
+  c.inputs.sparse_source = SparseSource::reference;
+  run(s, flat_routes(), c);
+}
+void BM_TeacherTrainRoutes(benchmark::State& s) { run(s, train_routes(), teacher(DenseSource::mppi, 25000)); }
+void BM_StudentTrainRoutes(benchmark::State& s) { run(s, train_routes(), student()); }
+
+BENCHMARK(BM_TeacherReferenceGuidance)->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+BENCHMARK(BM_TeacherMppiGuidance)->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+BENCHMARK(BM_TeacherMppiGuidanceRealTimeBudget)->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+BENCHMARK(BM_StudentObservation)->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+BENCHMARK(BM_StudentReferenceWaypoints)->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+BENCHMARK(BM_TeacherTrainRoutes)->Unit(benchmark::kMillisecond)->MinTime(5.0)->UseRealTime();
+BENCHMARK(BM_StudentTrainRoutes)->Unit(benchmark::kMillisecond)->MinTime(5.0)->UseRealTime();
+
+// One deterministic action of a freshly initialised network with the full profile's shapes.
+void inference(benchmark::State& state, PolicyRole role) {
+  const DrivingObservationConfig inputs;
+  ActorCriticConfig config;
+  config.actor_hidden = config.critic_hidden = {128, 128};
+  ActorCritic network(policy_layout(role, inputs), 2, config, 1);
+  ObservationBatch batch = ObservationBatch::zeros(network.layout(), 1);
+  Rng rng(3);
+  for (int i = 0; i < batch.vector.rows(); ++i) batch.vector(i, 0) = static_cast<float>(rng.uniform());
+  for (int i = 0; i < batch.image.rows(); ++i) batch.image(i, 0) = static_cast<float>(rng.uniform());
+  for (auto _ : state) benchmark::DoNotOptimize(network.act_deterministic(batch));
+  state.SetItemsProcessed(state.iterations());
+}
+void BM_StudentInference(benchmark::State& s) { inference(s, PolicyRole::student); }
+void BM_TeacherInference(benchmark::State& s) { inference(s, PolicyRole::teacher); }
+BENCHMARK(BM_StudentInference)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_TeacherInference)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace offroad::learning
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  // before the first GL context: llvmpipe rasterises in the calling thread (docs/rendering.md)
+  setenv("LP_NUM_THREADS", "0", 0);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,5 +1,5 @@
 // The controller registry: a name -> factory table, filled with the built-in controllers in one
-// explicit list (src/control/builtin.cc) and extended by plugins.
+// explicit list (src/harness/builtin_controllers.cc) and extended by plugins (docs/plugins.md).
 #pragma once
 
 #include <functional>
@@ -23,6 +23,8 @@ struct ControllerFactory {
   std::string origin = "built-in";   ///< "built-in" or the plugin file that registered it
 };
 
+/// Every controller the harness can run, by unique name: what `offroad list` shows, what `--controller`
+/// and the table's rows name.
 class ControllerRegistry {
  public:
   /// Adds a factory. Throws InputError if the name is already taken (naming both origins).
@@ -31,6 +33,7 @@ class ControllerRegistry {
   /// unknown name (listing the known ones) or a bad configuration.
   std::unique_ptr<Controller> create(const std::string& name, const nlohmann::json& config = {}) const;
   bool contains(const std::string& name) const;
+  /// The named factory. Throws InputError for an unknown name (listing the known ones).
   const ControllerFactory& factory(const std::string& name) const;
   /// All factories, in registration order.
   const std::vector<ControllerFactory>& factories() const { return factories_; }

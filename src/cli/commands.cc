@@ -1,4 +1,5 @@
 #include "cli/commands.h"
+#include "cli/train_command.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -42,6 +43,19 @@ void load_plugins(const std::vector<std::string>& files) {
     load_plugin(f, default_registry());
     loaded.push_back(key);
   }
+}
+
+/// --view, --width, --height: how videos are drawn.
+std::shared_ptr<VideoStyle> add_video_style_options(CLI::App* cmd) {
+  auto style = std::make_shared<VideoStyle>();
+  cmd->add_option("--view", style->view, "video view: chase, onboard or top");
+  cmd->add_option("--width", style->width, "video width (of each side with --compare)");
+  cmd->add_option("--height", style->height, "video height");
+  cmd->add_flag("!--no-plan", style->draw_plan, "do not draw the controller's waypoints and predicted path");
+  cmd->add_option("--inset", style->inset,
+                  "top-right picture: auto (the controller's camera observation, if any), depth (onboard depth "
+                  "for any controller) or none");
+  return style;
 }
 
 /// --config takes inline JSON ("{...}") or a path to a JSON file.
@@ -94,12 +108,20 @@ void add_eval(CLI::App& app) {
   cmd->add_option("--seed", *seed, "first seed K");
   cmd->add_option("--jobs", cfg->jobs, "episodes in parallel");
   cmd->add_option("--out", *out, "output folder for episodes.jsonl and summary.json");
+  auto videos = std::make_shared<std::string>();
+  auto videos_of = std::make_shared<std::string>("all");
+  auto style = add_video_style_options(cmd);
+  cmd->add_option("--videos", *videos, "also render the episodes to DIR/<route>-seed<k>.mp4 (and DIR/videos.json)");
+  cmd->add_option("--videos-of", *videos_of, "which episodes --videos renders: all or failures");
   auto plugins = add_plugin_option(cmd);
   cmd->callback([=] {
     load_plugins(*plugins);
     cfg->controller_config = parse_config(*config_text);
     cfg->seed = *seed;
     cfg->out_dir = *out;
+    // video options are bad input too: checked before the evaluation runs
+    const VideoSelection selection = video_selection_from_name(*videos_of);
+    if (!videos->empty()) check_video_style(*style);
     const EvalResult result = run_evaluation(*cfg, default_registry());
     std::printf("%s on %s: %d episodes\n", cfg->controller.c_str(), result.summary["suite"].get<std::string>().c_str(),
                 result.metrics.episodes);
@@ -108,6 +130,10 @@ void add_eval(CLI::App& app) {
     for (const auto& [k, v] : result.metrics.outcomes) std::printf(" %s=%d", k.c_str(), v);
     std::printf("\n");
     if (!out->empty()) std::printf("wrote %s/episodes.jsonl and %s/summary.json\n", out->c_str(), out->c_str());
+    if (!videos->empty()) {
+      const auto files = render_evaluation_videos(*cfg, result, *videos, selection, *style, default_registry());
+      std::printf("wrote %zu video(s) and %s/videos.json\n", files.size(), videos->c_str());
+    }
   });
 }
 
@@ -116,6 +142,7 @@ void add_table(CLI::App& app) {
   auto cfg = std::make_shared<TableConfig>();
   auto seed = std::make_shared<unsigned long long>(0);
   cmd->add_option("--rows", cfg->rows, "row set or comma-separated row names (default: all)");
+  cmd->add_option("--rows-file", cfg->rows_file, "extra rows (format of baselines/rows.json), e.g. for plugin controllers");
   cmd->add_option("--repeats", cfg->repeats, "episodes per route");
   cmd->add_option("--routes", cfg->routes, "first N routes of each suite (default all)");
   cmd->add_option("--seed", *seed, "first seed");
@@ -134,31 +161,61 @@ void add_table(CLI::App& app) {
 }
 
 void add_render(CLI::App& app) {
-  auto* cmd = app.add_subcommand("render", "Render an episode to an H.264 MP4");
+  auto* cmd = app.add_subcommand("render", "Render an episode (or two controllers side by side) to an H.264 MP4");
   auto cfg = std::make_shared<VideoConfig>();
   auto suite = std::make_shared<std::string>();
   auto index = std::make_shared<int>(0);
   auto config_text = std::make_shared<std::string>();
+  auto compare = std::make_shared<std::string>();
+  auto compare_configs = std::make_shared<std::vector<std::string>>();
   auto seed = std::make_shared<unsigned long long>(0);
+  auto max_seconds = std::make_shared<double>(0.0);
   cmd->add_option("--suite", *suite, "suite name or file")->required();
   cmd->add_option("--index", *index, "route index in the suite")->required();
-  cmd->add_option("--controller", cfg->controller, "controller name")->required();
+  auto* controller = cmd->add_option("--controller", cfg->controller, "controller name");
   cmd->add_option("--config", *config_text, "controller parameters: inline JSON or a JSON file");
+  auto* both = cmd->add_option("--compare", *compare, "A,B: two controllers on the same route, side by side");
+  cmd->add_option("--compare-config", *compare_configs, "parameters of A and of B (give both; inline JSON or files)")
+      ->expected(2);
+  controller->excludes(both);
   cmd->add_option("--out", cfg->out, "output .mp4 file")->required();
   cmd->add_option("--seed", *seed, "episode seed");
-  cmd->add_option("--width", cfg->width, "video width");
-  cmd->add_option("--height", cfg->height, "video height");
+  cmd->add_option("--max-seconds", *max_seconds, "end the episode (as a timeout) after this many simulated seconds");
+  auto style = add_video_style_options(cmd);
   auto plugins = add_plugin_option(cmd);
   cmd->callback([=] {
     load_plugins(*plugins);
-    cfg->controller_config = parse_config(*config_text);
+    if (cfg->controller.empty() && compare->empty()) throw InputError("render: give --controller NAME or --compare A,B");
+    if (*max_seconds < 0) throw InputError("--max-seconds " + std::to_string(*max_seconds) + " must be >= 0");
     cfg->seed = *seed;
+    cfg->style = *style;
     const Suite s = load_suite(*suite);
     cfg->route = route_at(s, *index);
+    if (*max_seconds > 0) cfg->route.time_limit_s = std::min(cfg->route.time_limit_s, *max_seconds);
     cfg->suite = s.name;
-    const EpisodeRecord record = render_episode_video(*cfg, default_registry());
-    std::printf("%s on %s: %s (completion %.2f, %.1f m/s); wrote %s\n", cfg->controller.c_str(), record.route.c_str(),
-                outcome_name(record.outcome), record.completion, record.mean_speed, cfg->out.string().c_str());
+    if (compare->empty()) {
+      cfg->controller_config = parse_config(*config_text);
+      const EpisodeRecord record = render_episode_video(*cfg, default_registry());
+      std::printf("%s on %s: %s (completion %.2f, %.1f m/s); wrote %s\n", cfg->controller.c_str(),
+                  record.route.c_str(), outcome_name(record.outcome), record.completion, record.mean_speed,
+                  cfg->out.string().c_str());
+      return;
+    }
+    const auto comma = compare->find(',');
+    if (comma == std::string::npos || comma == 0 || comma + 1 == compare->size() ||
+        compare->find(',', comma + 1) != std::string::npos)
+      throw InputError("--compare \"" + *compare + "\": expected two controller names, A,B");
+    if (!config_text->empty()) throw InputError("render: --config is for --controller; use --compare-config with --compare");
+    ComparedController a{compare->substr(0, comma)}, b{compare->substr(comma + 1)};
+    if (!compare_configs->empty()) {
+      a.config = parse_config((*compare_configs)[0]);
+      b.config = parse_config((*compare_configs)[1]);
+    }
+    const auto records = render_comparison_video(*cfg, a, b, default_registry());
+    for (const auto& record : records)
+      std::printf("%s on %s: %s (completion %.2f, %.1f m/s)\n", record.controller.c_str(), record.route.c_str(),
+                  outcome_name(record.outcome), record.completion, record.mean_speed);
+    std::printf("wrote %s\n", cfg->out.string().c_str());
   });
 }
 
@@ -203,6 +260,7 @@ void add_commands(CLI::App& app) {
   add_render(app);
   add_terrain(app);
   add_scenarios(app);
+  add_train_command(app);
 }
 
 int exit_code() { return g_exit_code; }

@@ -1,4 +1,4 @@
-// The `offroad` command line: list, eval, table, render, terrain, scenarios.
+// The `offroad` command line: list, eval, table, render, terrain, scenarios, train.
 //
 // Every command validates its input first; bad input prints one line "offroad: error: ..." and exits 2.
 #include <cstdio>

@@ -1,5 +1,5 @@
 file(GLOB SOURCES CONFIGURE_DEPENDS *.cc)
-add_library(offroad_core STATIC ${SOURCES})
+add_library(offroad_core OBJECT ${SOURCES})
 target_include_directories(offroad_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)

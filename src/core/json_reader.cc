@@ -9,6 +9,32 @@
 namespace offroad {
 
 namespace {
+// Documents nested deeper than this are refused before parsing. nlohmann::json copies, dumps and
+// diffs a value recursively, one stack frame per level, so a file of a few hundred kB of brackets
+// would otherwise overflow the stack in whatever reads it; no file of ours nests past 10 levels.
+constexpr int kMaxNesting = 256;
+
+// The byte offset where `text` first nests deeper than kMaxNesting (brackets inside strings do not
+// count), or npos.
+size_t too_deep_at(const std::string& text) {
+  int depth = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxNesting) return i;
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return std::string::npos;
+}
+
 std::string describe(const nlohmann::json& v) {
   std::string s = v.dump();
   if (s.size() > 40) s = s.substr(0, 37) + "...";
@@ -133,11 +159,16 @@ JsonDocument JsonDocument::load(const std::filesystem::path& file) {
 JsonDocument JsonDocument::parse(const std::string& text, const std::string& name) {
   JsonDocument doc;
   doc.name_ = name;
+  if (const size_t at = too_deep_at(text); at != std::string::npos)
+    throw InputError(name + ": nested deeper than " + std::to_string(kMaxNesting) + " levels at byte " + std::to_string(at));
   try {
     doc.json_ = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     throw InputError(name + ": invalid JSON at byte " + std::to_string(e.byte) + ": " +
                      std::string(e.what()).substr(std::string(e.what()).find(':') + 2));
+  } catch (const nlohmann::json::exception& e) {
+    // the parser's other complaint: a number beyond double range (out_of_range 406, e.g. 1e999)
+    throw InputError(name + ": invalid JSON: " + std::string(e.what()).substr(std::string(e.what()).find(']') + 2));
   }
   return doc;
 }

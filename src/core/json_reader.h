@@ -63,7 +63,8 @@ class JsonField {
   std::string path_;
 };
 
-/// A parsed JSON file. Throws InputError naming the file on a missing file or a syntax error.
+/// A parsed JSON file. Throws InputError naming the file on a missing file, a syntax error or nesting
+/// deeper than 256 levels (which recursive copies and dumps of the value could not survive).
 class JsonDocument {
  public:
   static JsonDocument load(const std::filesystem::path& file);

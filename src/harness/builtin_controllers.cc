@@ -1,5 +1,6 @@
 // The explicit list of built-in controllers: what exists is this one file.
 #include "control/tracking_controllers.h"
+#include "learning/learned_controllers.h"
 #include "offroad/registry.h"
 #include "planning/planner_controllers.h"
 
@@ -12,6 +13,7 @@ void register_builtin_controllers(ControllerRegistry& registry) {
   registry.add({"straight", "the PID tracker aimed straight at the goal (naive baseline)",
                 [] { return std::make_unique<PathTrackingController>(PathTrackingController::Mode::straight_to_goal); }});
   register_planning_controllers(registry);
+  learning::register_learning_controllers(registry);
 }
 }  // namespace
 

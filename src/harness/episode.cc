@@ -75,7 +75,8 @@ EpisodeRecord record_from_json(const nlohmann::json& j, const std::string& where
   if (auto t = f.find("trajectory")) {
     for (size_t i = 0; i < t->size(); ++i) {
       const JsonField p = t->at(i);
-      r.trajectory.push_back({p.at(0).number(), p.at(1).number()});
+      // bounded far beyond any map (2 km at most), so that to_json's rounding cannot overflow
+      r.trajectory.push_back({p.at(0).number(-1e7, 1e7), p.at(1).number(-1e7, 1e7)});
     }
   }
   return r;
@@ -126,14 +127,24 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
   double decision_seconds = 0.0;
   Outcome outcome = Outcome::none;
   std::string detail;
-  try {
-    controller.reset(context);
-  } catch (const std::exception& e) {
-    outcome = Outcome::controller_error;
-    detail = std::string("reset: ") + e.what();
-  }
+  // One call into the controller: a throw of any type (plugins are foreign code) ends the episode
+  // as controller_error naming the call, and never leaves run_episode.
+  auto contained = [&](const char* call, const auto& body) {
+    try {
+      body();
+    } catch (const std::exception& e) {
+      outcome = Outcome::controller_error;
+      detail = std::string(call) + ": " + e.what();
+    } catch (...) {
+      outcome = Outcome::controller_error;
+      detail = std::string(call) + ": unknown exception (not derived from std::exception)";
+    }
+  };
+  contained("reset", [&] { controller.reset(context); });
+  ObservationSpec spec;
+  if (outcome == Outcome::none) contained("observation_spec", [&] { spec = controller.observation_spec(); });
 
-  ObservationBuilder builder(outcome == Outcome::none ? controller.observation_spec() : ObservationSpec{});
+  ObservationBuilder builder(spec);
   double next_trace_time = 0.0;
   while (outcome == Outcome::none) {
     const VehicleState state = world.state();
@@ -144,12 +155,7 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
     const Observation observation = builder.build(world);
     Action action;
     const auto t0 = Clock::now();
-    try {
-      action = controller.act(observation);
-    } catch (const std::exception& e) {
-      outcome = Outcome::controller_error;
-      detail = std::string("act: ") + e.what();
-    }
+    contained("act", [&] { action = controller.act(observation); });
     const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     decision_seconds += seconds;
     ++record.decisions;

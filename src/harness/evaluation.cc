@@ -64,18 +64,24 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
     const Job& job = jobs[j];
     const Route& route = suite.routes[job.route_index];
     EpisodeRecord record;
-    try {
-      auto controller = registry.create(config.controller, config.controller_config);
-      record = run_episode(route, terrains[job.route_index], *controller, job.seed, config.episode);
-    } catch (const std::exception& e) {
-      // the world itself failed (e.g. a model that does not compile): record it, keep the run going
+    // the world itself failed (e.g. a model that does not compile): record it, keep the run going
+    auto world_failed = [&](const std::string& detail) {
+      record = EpisodeRecord{};
       record.route = route.id;
       record.category = route.category;
       record.controller = config.controller;
       record.seed = job.seed;
       record.route_length_m = route.length();
       record.outcome = Outcome::sim_unstable;
-      record.detail = e.what();
+      record.detail = detail;
+    };
+    try {
+      auto controller = registry.create(config.controller, config.controller_config);
+      record = run_episode(route, terrains[job.route_index], *controller, job.seed, config.episode);
+    } catch (const std::exception& e) {
+      world_failed(e.what());
+    } catch (...) {
+      world_failed("unknown exception (not derived from std::exception)");
     }
     record.suite = suite.name;
     record.route_index = job.route_index;

@@ -45,8 +45,15 @@ void load_plugin(const std::string& file, ControllerRegistry& registry) {
     reg(staged);
   } catch (const std::exception& e) {
     throw InputError("plugin " + file + ": registration failed: " + e.what());
+  } catch (...) {
+    throw InputError("plugin " + file + ": registration failed with a non-standard exception");
   }
   if (staged.factories().empty()) throw InputError("plugin " + file + ": registered no controllers");
+  // every name is checked before any is added, so a refused plugin leaves the registry as it was
+  for (const auto& factory : staged.factories())
+    if (registry.contains(factory.name))
+      throw InputError("plugin " + file + ": controller \"" + factory.name + "\" is already registered by " +
+                       registry.factory(factory.name).origin);
   for (auto factory : staged.factories()) {
     factory.origin = file;
     registry.add(std::move(factory));

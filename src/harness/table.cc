@@ -32,8 +32,9 @@ nlohmann::json paper_numbers(const nlohmann::json& paper_tables, const nlohmann:
 }
 }  // namespace
 
-std::vector<TableRow> load_table_rows() {
-  const auto file = data_path("baselines/rows.json");
+std::vector<TableRow> load_table_rows() { return load_table_rows(data_path("baselines/rows.json")); }
+
+std::vector<TableRow> load_table_rows(const std::filesystem::path& file) {
   const JsonDocument doc = JsonDocument::load(file);
   const JsonField rows = doc.root()["rows"];
   std::vector<TableRow> out;
@@ -86,7 +87,17 @@ std::vector<TableRow> select_rows(const std::vector<TableRow>& rows, const std::
 TableResult run_table(const TableConfig& config, const ControllerRegistry& registry) {
   if (config.repeats < 1) throw InputError("--repeats must be >= 1");
   if (config.jobs < 1) throw InputError("--jobs must be >= 1");
-  const std::vector<TableRow> rows = select_rows(load_table_rows(), config.rows);
+  std::vector<TableRow> all_rows = load_table_rows();
+  if (!config.rows_file.empty()) {
+    for (auto& extra : load_table_rows(config.rows_file)) {
+      for (const auto& r : all_rows)
+        if (r.name == extra.name)
+          throw InputError(config.rows_file.string() + ": row \"" + extra.name +
+                           "\" is already a row of baselines/rows.json; choose another name");
+      all_rows.push_back(std::move(extra));
+    }
+  }
+  const std::vector<TableRow> rows = select_rows(all_rows, config.rows);
   const nlohmann::json paper_tables = JsonDocument::load(data_path("baselines/paper_tables.json")).json();
 
   TableResult result;
@@ -194,7 +205,7 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
   std::string name = config.name;
   if (name.empty()) {
     bool is_set = false;
-    for (const auto& r : load_table_rows())
+    for (const auto& r : all_rows)
       for (const auto& s : r.sets) is_set = is_set || s == config.rows;
     name = config.rows.empty() || config.rows == "all" ? "table" : is_set ? config.rows : "table_custom";
     for (auto& c : name)

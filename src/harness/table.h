@@ -23,11 +23,16 @@ struct TableRow {
 
 /// Loads baselines/rows.json. Throws InputError naming the file and field.
 std::vector<TableRow> load_table_rows();
+/// Loads a rows file in the format of baselines/rows.json (e.g. a plugin author's own rows).
+std::vector<TableRow> load_table_rows(const std::filesystem::path& file);
 /// Selects rows by "all", a set name ("model-based", ...), or a comma-separated list of row names.
 std::vector<TableRow> select_rows(const std::vector<TableRow>& rows, const std::string& selector);
 
 struct TableConfig {
   std::string rows = "all";
+  /// Optional extra rows file (format of baselines/rows.json), appended to the bundled rows; row
+  /// names must stay unique across both.
+  std::filesystem::path rows_file;
   std::vector<std::string> suites = {"slopes", "obstacles", "hybrid"};
   int repeats = 1;
   int routes = -1;

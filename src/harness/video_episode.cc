@@ -1,51 +1,355 @@
 #include "harness/video_episode.h"
 
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <functional>
 #include <memory>
+#include <mutex>
 
+#include <opencv2/core.hpp>
+
+#include "core/paths.h"
+#include "core/thread_pool.h"
 #include "offroad/error.h"
 #include "render/renderer.h"
 #include "render/video.h"
+#include "scenario/suite.h"
 #include "terrain/generator.h"
 
 namespace offroad {
 
-EpisodeRecord render_episode_video(const VideoConfig& config, const ControllerRegistry& registry) {
-  if (config.width < 64 || config.height < 64 || config.width > 1280 || config.height > 720)
-    throw InputError("video size " + std::to_string(config.width) + "x" + std::to_string(config.height) +
-                     " out of range [64x64, 1280x720]");
-  if (config.out.extension() != ".mp4") throw InputError(config.out.string() + ": the video file must end in .mp4");
-  auto controller = registry.create(config.controller, config.controller_config);
-  auto terrain = std::make_shared<const Terrain>(generate_terrain(config.route.terrain));
+namespace fs = std::filesystem;
 
-  const double fps = 1.0 / config.episode.world.control_dt;
-  VideoWriter writer(config.out, config.width, config.height, fps);
-  std::unique_ptr<Renderer> renderer;
-  const int inset_w = config.width * 3 / 10, inset_h = inset_w * 3 / 4;
-  auto observer = [&](const World& world, const Observation&, const Action& action, const Controller& c) {
-    if (!renderer) renderer = std::make_unique<Renderer>(world.model(), config.width, config.height);
-    cv::Mat frame = renderer->frame(world.data(), config.width, config.height, "chase");
-    // the inset is what a camera-based student sees: the onboard depth observation
-    draw_inset(frame, image_to_bgr(renderer->depth(world.data(), inset_w, inset_h)));
+namespace {
+
+constexpr int kMaxWidth = 1280, kMaxHeight = 720;
+// The forced depth inset, at about an observation's resolution (enlarged without smoothing); its
+// render costs about as much as the terrain's geometry, whatever the size.
+constexpr int kInsetWidth = 80, kInsetHeight = 60;
+// The last picture, with the outcome banner, stays up this long so the ending can be read.
+constexpr double kHoldSeconds = 1.0;
+
+// Marker sizes and how much of the plan is drawn, per view: the top view shows 60 m of ground
+// across its height, so its markers are drawn larger and only near the vehicle.
+struct MarkerGeometry {
+  double waypoint_radius;   // metres
+  double path_width;        // capsule radius, metres
+  double reach;             // only plan points this close to the vehicle are drawn, metres
+  double waypoint_spacing;  // waypoints closer than this to the previous one drawn are skipped
+  double path_step;         // the predicted path is resampled this finely to follow the ground
+};
+
+MarkerGeometry marker_geometry(const std::string& view) {
+  if (view == "top") return {0.9, 0.3, 50.0, 3.0, 1.5};
+  return {0.35, 0.15, 120.0, 3.0, 1.0};
+}
+
+// Draws one episode's pictures: the view with the plan markers, the depth inset and the HUD.
+class EpisodePainter {
+ public:
+  explicit EpisodePainter(const VideoStyle& style) : style_(style), geometry_(marker_geometry(style.view)) {}
+
+  cv::Mat paint(const World& world, const Observation& observation, const Action& action,
+                const Controller& controller) {
+    if (!renderer_) renderer_ = std::make_unique<Renderer>(world.model(), style_.width, style_.height);
+    SceneMarkers markers;
+    if (style_.draw_plan) markers = plan_markers(world, controller.plan_view());
+    picture_ = renderer_->frame(world.data(), style_.width, style_.height, style_.view,
+                                style_.draw_plan ? &markers : nullptr);
+    if (style_.view != "onboard") {
+      // what a camera-based controller saw this step costs nothing more to show
+      if (style_.inset == "auto" && observation.depth.width > 0)
+        draw_inset(picture_, image_to_bgr(observation.depth));
+      else if (style_.inset == "auto" && observation.rgb.width > 0)
+        draw_inset(picture_, image_to_bgr(observation.rgb));
+      else if (style_.inset == "depth")
+        draw_inset(picture_, image_to_bgr(renderer_->depth(world.data(), kInsetWidth, kInsetHeight)));
+    }
     const VehicleState s = world.state();
-    HudInfo hud;
-    hud.time = s.time;
-    hud.speed = s.speed;
-    hud.steer = action.steer;
-    hud.throttle = action.throttle;
-    hud.progress = world.route().length() > 0 ? world.max_progress() / world.route().length() : 0.0;
-    hud.controller = c.name();
-    hud.route = world.route().id;
-    if (world.outcome() != Outcome::none) hud.outcome = outcome_name(world.outcome());
+    hud_.time = s.time;
+    hud_.speed = s.speed;
+    hud_.steer = action.steer;
+    hud_.throttle = action.throttle;
+    hud_.progress = world.route().length() > 0 ? world.max_progress() / world.route().length() : 0.0;
+    hud_.controller = controller.name();
+    hud_.route = world.route().id;
+    hud_.outcome = world.outcome() != Outcome::none ? outcome_name(world.outcome()) : "";
+    cv::Mat frame = picture_.clone();
+    draw_hud(frame, hud_);
+    return frame;
+  }
+
+  bool painted() const { return !picture_.empty(); }
+
+  /// The last picture with the episode's outcome on the HUD.
+  cv::Mat final_frame(const EpisodeRecord& record) const {
+    cv::Mat frame = picture_.clone();
+    HudInfo hud = hud_;
+    hud.outcome = outcome_name(record.outcome);
     draw_hud(frame, hud);
-    writer.write(frame);
-    // hold the last frame for a second so the outcome can be read
-    if (world.outcome() != Outcome::none)
-      for (int i = 0; i < static_cast<int>(fps); ++i) writer.write(frame);
-  };
-  EpisodeRecord record = run_episode(config.route, terrain, *controller, config.seed, config.episode, observer);
-  record.suite = config.suite;
+    return frame;
+  }
+
+ private:
+  SceneMarkers plan_markers(const World& world, const PlanView& plan) const {
+    SceneMarkers m;
+    m.waypoint_radius = geometry_.waypoint_radius;
+    m.path_width = geometry_.path_width;
+    const Heightmap& ground = world.terrain().heightmap;
+    const Vec2 here = world.state().pose.position();
+    auto lifted = [&](Vec2 p, double lift) {
+      return SceneMarkers::Point{p.x, p.y, ground.height(p.x, p.y) + lift};
+    };
+    constexpr size_t kHalf = SceneMarkers::kCapacity / 2;
+    bool any = false;
+    Vec2 previous;
+    for (const Vec2& p : plan.waypoints) {
+      if ((p - here).norm() > geometry_.reach) continue;
+      if (any && (p - previous).norm() < geometry_.waypoint_spacing) continue;
+      m.waypoints.push_back(lifted(p, 0.8 * m.waypoint_radius));
+      previous = p;
+      any = true;
+      if (m.waypoints.size() >= kHalf) break;
+    }
+    if (plan.predicted_path.empty()) return m;
+    // from the vehicle along the prediction (a tracker's single look-ahead point becomes a line)
+    std::vector<Vec2> points = {here};
+    points.insert(points.end(), plan.predicted_path.begin(), plan.predicted_path.end());
+    const Polyline line(std::move(points));
+    const int steps = static_cast<int>(std::ceil(line.length() / geometry_.path_step));
+    for (int i = 0; i <= steps && m.path.size() <= kHalf; ++i) {
+      const Vec2 p = line.point_at(std::min(i * geometry_.path_step, line.length()));
+      if ((p - here).norm() > geometry_.reach) break;
+      m.path.push_back(lifted(p, m.path_width + 0.15));
+    }
+    return m;
+  }
+
+  VideoStyle style_;
+  MarkerGeometry geometry_;
+  std::unique_ptr<Renderer> renderer_;
+  cv::Mat picture_;  // the last view without the HUD
+  HudInfo hud_;
+};
+
+// Runs one episode, handing each painted frame to `sink`; the last frame carries the outcome.
+EpisodeRecord paint_episode(const Route& route, const std::string& suite, const std::string& controller_name,
+                            const nlohmann::json& controller_config, uint64_t seed, const EpisodeOptions& options,
+                            const VideoStyle& style, const ControllerRegistry& registry,
+                            const std::function<void(cv::Mat)>& sink) {
+  auto controller = registry.create(controller_name, controller_config);
+  auto terrain = std::make_shared<const Terrain>(generate_terrain(route.terrain));
+  EpisodePainter painter(style);
+  auto observer = [&](const World& world, const Observation& observation, const Action& action,
+                      const Controller& c) { sink(painter.paint(world, observation, action, c)); };
+  EpisodeRecord record = run_episode(route, terrain, *controller, seed, options, observer);
+  record.suite = suite;
+  if (!painter.painted()) {
+    // the controller failed before the first step: show the start, so the video is not empty
+    World world(route, terrain, options.world);
+    world.reset(seed);
+    painter.paint(world, Observation{}, Action{}, *controller);
+  }
+  sink(painter.final_frame(record));
+  return record;
+}
+
+int hold_frames(double fps) { return std::max(1, static_cast<int>(std::lround(kHoldSeconds * fps))); }
+
+void check_output(const fs::path& out) {
+  if (out.extension() != ".mp4") throw InputError(out.string() + ": the video file must end in .mp4");
+}
+
+// Frames from one episode's thread to the thread composing the comparison, at most kDepth ahead.
+class FrameQueue {
+ public:
+  void push(cv::Mat frame) {
+    std::unique_lock lock(mutex_);
+    changed_.wait(lock, [&] { return frames_.size() < kDepth || abandoned_; });
+    if (abandoned_) return;
+    frames_.push_back(std::move(frame));
+    changed_.notify_all();
+  }
+  /// The producer is done (normally or not).
+  void finish() {
+    std::lock_guard lock(mutex_);
+    finished_ = true;
+    changed_.notify_all();
+  }
+  /// The consumer gave up: pushes stop blocking and are dropped.
+  void abandon() {
+    std::lock_guard lock(mutex_);
+    abandoned_ = true;
+    changed_.notify_all();
+  }
+  /// The next frame; false once the producer finished and everything was taken.
+  bool pop(cv::Mat& frame) {
+    std::unique_lock lock(mutex_);
+    changed_.wait(lock, [&] { return !frames_.empty() || finished_; });
+    if (frames_.empty()) return false;
+    frame = std::move(frames_.front());
+    frames_.pop_front();
+    changed_.notify_all();
+    return true;
+  }
+
+ private:
+  static constexpr size_t kDepth = 8;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<cv::Mat> frames_;
+  bool finished_ = false, abandoned_ = false;
+};
+
+std::string file_safe(const std::string& s) {
+  std::string out = s;
+  for (char& c : out)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') c = '_';
+  return out;
+}
+
+}  // namespace
+
+const std::vector<std::string>& video_views() {
+  static const std::vector<std::string> views = {"chase", "onboard", "top"};
+  return views;
+}
+
+void check_video_style(const VideoStyle& style) {
+  const auto& views = video_views();
+  if (std::find(views.begin(), views.end(), style.view) == views.end())
+    throw InputError("--view \"" + style.view + "\": expected one of chase, onboard, top");
+  if (style.inset != "auto" && style.inset != "depth" && style.inset != "none")
+    throw InputError("--inset \"" + style.inset + "\": expected auto, depth or none");
+  if (style.width < 64 || style.height < 64 || style.width > kMaxWidth || style.height > kMaxHeight ||
+      style.width % 2 || style.height % 2)
+    throw InputError("video size " + std::to_string(style.width) + "x" + std::to_string(style.height) +
+                     " must be even and within [64x64, 1280x720]");
+}
+
+EpisodeRecord render_episode_video(const VideoConfig& config, const ControllerRegistry& registry) {
+  check_video_style(config.style);
+  check_output(config.out);
+  registry.create(config.controller, config.controller_config);  // bad input fails before any file
+  const double fps = 1.0 / config.episode.world.control_dt;
+  VideoWriter writer(config.out, config.style.width, config.style.height, fps);
+  cv::Mat last;
+  EpisodeRecord record = paint_episode(config.route, config.suite, config.controller, config.controller_config,
+                                       config.seed, config.episode, config.style, registry, [&](cv::Mat frame) {
+                                         writer.write(frame);
+                                         last = std::move(frame);
+                                       });
+  for (int i = 1; i < hold_frames(fps); ++i) writer.write(last);
   writer.close();
   return record;
+}
+
+std::vector<EpisodeRecord> render_comparison_video(const VideoConfig& config, const ComparedController& left,
+                                                   const ComparedController& right,
+                                                   const ControllerRegistry& registry) {
+  check_video_style(config.style);
+  check_output(config.out);
+  const ComparedController sides[2] = {left, right};
+  for (const auto& side : sides) registry.create(side.name, side.config);
+  const double fps = 1.0 / config.episode.world.control_dt;
+  const int w = config.style.width, h = config.style.height;
+  VideoWriter writer(config.out, 2 * w, h, fps);
+
+  FrameQueue queues[2];
+  std::vector<EpisodeRecord> records(2);
+  ThreadPool pool(3);  // two episodes and the compositor, all at once
+  pool.parallel_for(3, [&](size_t index, int) {
+    if (index < 2) {
+      try {
+        records[index] = paint_episode(config.route, config.suite, sides[index].name, sides[index].config,
+                                       config.seed, config.episode, config.style, registry,
+                                       [&](cv::Mat frame) { queues[index].push(std::move(frame)); });
+      } catch (...) {
+        queues[index].finish();
+        throw;
+      }
+      queues[index].finish();
+      return;
+    }
+    try {
+      cv::Mat latest[2] = {cv::Mat(h, w, CV_8UC3, cv::Scalar::all(0)), cv::Mat(h, w, CV_8UC3, cv::Scalar::all(0))};
+      cv::Mat both;
+      for (;;) {
+        bool any = false;
+        for (int k = 0; k < 2; ++k) any = queues[k].pop(latest[k]) || any;
+        if (!any) break;
+        cv::hconcat(latest[0], latest[1], both);
+        writer.write(both);
+      }
+      for (int i = 1; i < hold_frames(fps) && !both.empty(); ++i) writer.write(both);
+    } catch (...) {
+      for (auto& q : queues) q.abandon();
+      throw;
+    }
+  });
+  writer.close();
+  return records;
+}
+
+VideoSelection video_selection_from_name(const std::string& name) {
+  if (name == "all") return VideoSelection::all;
+  if (name == "failures") return VideoSelection::failures;
+  throw InputError("--videos-of \"" + name + "\": expected all or failures");
+}
+
+std::vector<fs::path> render_evaluation_videos(const EvalConfig& config, const EvalResult& result, const fs::path& dir,
+                                               VideoSelection which, const VideoStyle& style,
+                                               const ControllerRegistry& registry) {
+  check_video_style(style);
+  const Suite suite = load_suite(config.suite);
+  std::vector<const EpisodeRecord*> chosen;
+  for (const auto& r : result.records)
+    if (which == VideoSelection::all || r.outcome != Outcome::success) chosen.push_back(&r);
+  std::error_code error;
+  fs::create_directories(dir, error);
+  if (error) throw InputError("--videos " + dir.string() + ": cannot create the folder: " + error.message());
+
+  std::vector<fs::path> files(chosen.size());
+  nlohmann::json index = nlohmann::json::array();
+  std::vector<nlohmann::json> entries(chosen.size());
+  ThreadPool pool(std::max(1, config.jobs));
+  pool.parallel_for(chosen.size(), [&](size_t i, int) {
+    const EpisodeRecord& evaluated = *chosen[i];
+    VideoConfig video;
+    video.controller = config.controller;
+    video.controller_config = config.controller_config;
+    video.suite = suite.name;
+    video.route = suite.routes.at(evaluated.route_index);
+    video.seed = evaluated.seed;
+    video.style = style;
+    video.episode = config.episode;
+    video.out = dir / (file_safe(evaluated.route) + "-seed" + std::to_string(evaluated.seed) + ".mp4");
+    const EpisodeRecord again = render_episode_video(video, registry);
+    // the same seed gives the same episode unless the controller depends on wall-clock time
+    if (again.outcome != evaluated.outcome)
+      std::fprintf(stderr, "offroad: warning: the video of %s seed %llu ended %s, the evaluated episode %s\n",
+                   evaluated.route.c_str(), static_cast<unsigned long long>(evaluated.seed),
+                   outcome_name(again.outcome), outcome_name(evaluated.outcome));
+    files[i] = video.out;
+    entries[i] = {{"file", video.out.filename().string()},
+                  {"route", evaluated.route},
+                  {"seed", evaluated.seed},
+                  {"outcome", outcome_name(evaluated.outcome)},
+                  {"video_outcome", outcome_name(again.outcome)},
+                  {"completion", evaluated.completion}};
+  });
+  for (auto& e : entries) index.push_back(std::move(e));
+  write_file_atomic(dir / "videos.json", nlohmann::json{{"controller", config.controller},
+                                                        {"suite", suite.name},
+                                                        {"view", style.view},
+                                                        {"selection", which == VideoSelection::all ? "all" : "failures"},
+                                                        {"videos", index}}
+                                                 .dump(2) + "\n");
+  return files;
 }
 
 }  // namespace offroad

@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "learning/driving_observation.h"
 #include "learning/vec_env.h"
 #include "offroad/scenario.h"
 #include "offroad/terrain.h"
@@ -62,32 +63,22 @@ struct DrivingEnvConfig {
   bool privileged_teacher = false;
   DrivingRewardConfig reward;
   WorldOptions world;
-  // teacher: dense waypoints (the reference path for now; MPPI-d's later) and the height patch
-  int dense_points = 10;
-  double dense_spacing_m = 3.0;
-  int height_patch_size = 15;
-  double height_patch_resolution_m = 1.0;
-  // student: stacked depth frames and sparse waypoints
-  int camera_size = 64;
-  int frame_stack = 2;
-  double max_depth_m = 30.0;
-  int sparse_points = 2;
-  double sparse_spacing_m = 40.0;
+  /// What the observations contain (shared with the learned controllers, driving_observation.h).
+  DrivingObservationConfig inputs;
 };
 
 /// Sizes of the observations a config produces.
 ObservationLayout driving_layout(const DrivingEnvConfig& config);
-/// Values in the teacher vector: proprioception + 2 per dense point + goal (3) + the height patch.
-int teacher_observation_size(const DrivingEnvConfig& config);
-/// Values in the student vector: proprioception + 2 per sparse waypoint.
-int student_vector_size(const DrivingEnvConfig& config);
 
 /// One vehicle on routes drawn (seeded) from a shared route list; one World at a time, rebuilt when
-/// the drawn route changes. Renders (student observation) with one Renderer per thread that steps
-/// it, since a Renderer is bound to its thread.
+/// the drawn route changes. The observations are DrivingObserver's (the same code the learned
+/// controllers run); the depth frames come from a Renderer per thread that steps the env, since a
+/// Renderer is bound to its thread.
 class DrivingEnv : public Env {
  public:
-  DrivingEnv(std::shared_ptr<const std::vector<DrivingRoute>> routes, const DrivingEnvConfig& config);
+  /// `grids` (may be null) shares the planners' terrain grids between envs.
+  DrivingEnv(std::shared_ptr<const std::vector<DrivingRoute>> routes, const DrivingEnvConfig& config,
+             std::shared_ptr<PlanningGridCache> grids = nullptr);
   ~DrivingEnv() override;
   ObservationLayout layout() const override { return layout_; }
   int action_size() const override { return 2; }
@@ -96,24 +87,21 @@ class DrivingEnv : public Env {
 
   const World* world() const { return world_.get(); }
   int route_index() const { return route_index_; }
+  const DrivingObserver& observer() const { return observer_; }
 
  private:
-  EnvObservation observe(bool first);
-  std::vector<float> proprioception(const Observation& obs) const;
-  std::vector<float> teacher_vector(const Observation& obs) const;
-  std::vector<float> student_vector(const Observation& obs) const;
-  std::vector<float> depth_stack(bool first);
+  EnvObservation observe();
+  Renderer& renderer();
 
   std::shared_ptr<const std::vector<DrivingRoute>> routes_;
   DrivingEnvConfig config_;
   ObservationLayout layout_;
-  ObservationSpec spec_;
+  bool teacher_, student_;
+  DrivingObserver observer_;
+  ObservationSpec world_spec_;  ///< what the World computes (the depth image is rendered here)
   std::unique_ptr<World> world_;
   int route_index_ = -1;
-  std::vector<double> sparse_arc_;  ///< arc lengths of the sparse waypoints of the current route
-  std::vector<Vec2> sparse_points_;
   double last_progress_ = 0.0;
-  std::vector<float> frames_;       ///< frame_stack depth frames, oldest first
   std::map<std::thread::id, std::unique_ptr<Renderer>> renderers_;
   std::map<std::thread::id, const mjModel*> renderer_models_;
 };

@@ -57,6 +57,15 @@ EnvObservation ThreadedVecEnv::reset(int env, uint64_t seed) {
   return envs_[env]->reset(seed);
 }
 
+ObservationBatch ThreadedVecEnv::reset_all(uint64_t seed) {
+  if (!pool_) return VecEnv::reset_all(seed);
+  ObservationBatch batch = ObservationBatch::zeros(layout(), num_envs());
+  pool_->parallel_for(envs_.size(), [&](size_t i, int) {
+    batch.set(static_cast<int>(i), reset(static_cast<int>(i), derive_seed(seed, {static_cast<uint64_t>(i)})));
+  });
+  return batch;
+}
+
 VecStep ThreadedVecEnv::step(const nn::Matrix& actions) {
   const int n = num_envs();
   OFFROAD_CHECK(actions.rows() == action_size_ && actions.cols() == n, "actions must be action_size x num_envs");

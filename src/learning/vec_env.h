@@ -101,7 +101,7 @@ class VecEnv {
   /// Resets environment `env` with `seed` and returns its first observation.
   virtual EnvObservation reset(int env, uint64_t seed) = 0;
   /// Resets every environment (env i with derive_seed(seed, {i})) and returns the observations.
-  ObservationBatch reset_all(uint64_t seed);
+  virtual ObservationBatch reset_all(uint64_t seed);
   /// Steps every env with its column of `actions` (action_size x num_envs); ended episodes are
   /// reset automatically with seeds derived from the reset seed and the episode count.
   virtual VecStep step(const nn::Matrix& actions) = 0;
@@ -118,6 +118,9 @@ class ThreadedVecEnv : public VecEnv {
   ObservationLayout layout() const override { return layout_; }
   int action_size() const override { return action_size_; }
   EnvObservation reset(int env, uint64_t seed) override;
+  /// On the pool, like step(): envs that render keep their per-thread renderers on the workers
+  /// instead of making one more on the calling thread.
+  ObservationBatch reset_all(uint64_t seed) override;
   VecStep step(const nn::Matrix& actions) override;
   Env& env(int index) { return *envs_.at(index); }
 

@@ -1,5 +1,5 @@
 file(GLOB SOURCES CONFIGURE_DEPENDS *.cc)
-add_library(offroad_render STATIC ${SOURCES})
+add_library(offroad_render OBJECT ${SOURCES})
 target_include_directories(offroad_render PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)

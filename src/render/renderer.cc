@@ -154,6 +154,44 @@ void cull_to_frustum(mjvScene& scene, double aspect, double margin) {
   scene.ngeom = kept;
 }
 
+// Marker colours: waypoints amber, the predicted path cyan; a little emission keeps them readable in
+// shadow and from far away.
+constexpr float kWaypointRgba[4] = {1.0f, 0.72f, 0.1f, 1.0f};
+constexpr float kPathRgba[4] = {0.1f, 0.85f, 1.0f, 1.0f};
+constexpr float kMarkerEmission = 0.45f;
+
+// Appends the markers to the scene as decoration geoms (after mjv_updateScene, which resets it).
+void add_markers(mjvScene& scene, const SceneMarkers& markers) {
+  auto next = [&scene]() -> mjvGeom* {
+    return scene.ngeom < scene.maxgeom ? &scene.geoms[scene.ngeom++] : nullptr;
+  };
+  auto decorate = [](mjvGeom* g) {
+    g->category = mjCAT_DECOR;
+    g->objtype = mjOBJ_UNKNOWN;
+    g->objid = -1;
+    g->emission = kMarkerEmission;
+    g->specular = 0.2f;
+  };
+  const mjtNum radius[3] = {markers.waypoint_radius, markers.waypoint_radius, markers.waypoint_radius};
+  for (const auto& p : markers.waypoints) {
+    mjvGeom* g = next();
+    if (!g) return;
+    const mjtNum pos[3] = {p.x, p.y, p.z};
+    mjv_initGeom(g, mjGEOM_SPHERE, radius, pos, nullptr, kWaypointRgba);
+    decorate(g);
+  }
+  for (size_t i = 0; i + 1 < markers.path.size(); ++i) {
+    const auto& a = markers.path[i];
+    const auto& b = markers.path[i + 1];
+    if (std::hypot(b.x - a.x, b.y - a.y, b.z - a.z) < 1e-6) continue;
+    mjvGeom* g = next();
+    if (!g) return;
+    mjv_initGeom(g, mjGEOM_CAPSULE, nullptr, nullptr, nullptr, kPathRgba);
+    mjv_makeConnector(g, mjGEOM_CAPSULE, markers.path_width, a.x, a.y, a.z, b.x, b.y, b.z);
+    decorate(g);
+  }
+}
+
 }  // namespace
 
 std::string render_backend() {
@@ -322,9 +360,9 @@ Renderer::Renderer(const mjModel* model, int max_width, int max_height) : impl_(
   r.video_option.geomgroup[2] = 1;
   r.video_option.skingroup[2] = 1;
 
-  // Room for every model geom plus MuJoCo's decorations.
+  // Room for every model geom plus MuJoCo's decorations and the video markers.
   mjv_defaultScene(&r.scene);
-  mjv_makeScene(model, &r.scene, model->ngeom + 64);
+  mjv_makeScene(model, &r.scene, model->ngeom + 64 + SceneMarkers::kCapacity);
   for (int k = 0; k < mjNRNDFLAG; ++k) r.video_flags[k] = r.scene.flags[k];
   r.video_flags[mjRND_SHADOW] = 1;
   r.video_flags[mjRND_SKYBOX] = 1;
@@ -422,7 +460,8 @@ Image Renderer::rgb(const mjData* data, int width, int height, const std::string
   return image;
 }
 
-cv::Mat Renderer::frame(const mjData* data, int width, int height, const std::string& camera) {
+cv::Mat Renderer::frame(const mjData* data, int width, int height, const std::string& camera,
+                        const SceneMarkers* markers) {
   Impl& r = *impl_;
   r.check_thread();
   r.check_size(width, height);
@@ -443,6 +482,7 @@ cv::Mat Renderer::frame(const mjData* data, int width, int height, const std::st
                   &r.scene);
   for (int k = 0; k < mjNRNDFLAG; ++k) r.scene.flags[k] = r.video_flags[k];
   cull_to_frustum(r.scene, static_cast<double>(width) / height, kShadowMargin);
+  if (markers) add_markers(r.scene, *markers);
 
   r.video_context.ensure(r.video_model, width, height);
   r.video_context.context.shadowClip = static_cast<float>(kVideoShadowRadius);

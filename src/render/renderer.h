@@ -6,6 +6,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <mujoco/mujoco.h>
 #include <opencv2/core.hpp>
@@ -22,6 +23,20 @@ struct CameraOptions {
 /// The OpenGL implementation rendering on this thread, e.g. "llvmpipe (LLVM 15.0.6, 256 bits), 4.5 (Compatibility
 /// Profile) Mesa 22.3.6", for run records; creates the thread's context if needed.
 std::string render_backend();
+
+/// Things drawn into a video frame that are not part of the model: what a controller plans.
+/// Points are in the world frame, z included (callers lift them a little above the terrain).
+struct SceneMarkers {
+  struct Point {
+    double x = 0, y = 0, z = 0;
+  };
+  std::vector<Point> waypoints;   ///< drawn as spheres
+  std::vector<Point> path;        ///< a polyline drawn as a chain of thin capsules
+  double waypoint_radius = 0.45;  ///< metres
+  double path_width = 0.12;       ///< capsule radius, metres
+  /// At most this many marker geoms fit in one frame; further waypoints and segments are dropped.
+  static constexpr int kCapacity = 512;
+};
 
 class Renderer {
  public:
@@ -41,8 +56,10 @@ class Renderer {
   /// otherwise uploaded once, at the first render). Throws InputError for an unknown id.
   void refresh_heightfield(int hfield_id);
 
-  /// A BGR 8-bit frame for video from the named camera ("chase", "onboard", or "top").
-  cv::Mat frame(const mjData* data, int width, int height, const std::string& camera);
+  /// A BGR 8-bit frame for video from the named camera ("chase", "onboard", or "top"), with
+  /// `markers` (if given) drawn into the scene: lit and shadowed like the model, never culled.
+  cv::Mat frame(const mjData* data, int width, int height, const std::string& camera,
+                const SceneMarkers* markers = nullptr);
 
  private:
   struct Impl;

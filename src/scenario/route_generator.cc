@@ -123,7 +123,8 @@ std::vector<Vec2> RoutePlanner::grid_path(Vec2 start, Vec2 goal) const {
   using Item = std::pair<double, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
   const int s = static_cast<int>(strict_.index(sx, sy)), g = static_cast<int>(strict_.index(gx, gy));
-  auto heuristic = [&](int ix, int iy) { return std::hypot(ix - gx, iy - gy) * h.cell; };
+  // the bindings are copied in by name: clang before 16 cannot capture structured bindings
+  auto heuristic = [&, gx = gx, gy = gy](int ix, int iy) { return std::hypot(ix - gx, iy - gy) * h.cell; };
   cost[s] = 0;
   queue.push({heuristic(sx, sy), s});
   static constexpr int kMoves[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {1, -1}, {-1, 1}, {-1, -1}};

@@ -207,6 +207,25 @@ Suite build_suite(const SuiteSpec& spec, const RouteOptions& base, int max_route
   return suite;
 }
 
+// The checks shared by load_suite and parse_suite.
+Suite suite_from_document(const JsonDocument& doc) {
+  const JsonField root = doc.root();
+  root.expect_only({"name", "category", "generator", "routes"});
+  Suite suite;
+  suite.name = root["name"].string();
+  suite.category = category(root["category"]);
+  const std::vector<std::string> presets = terrain_preset_names();
+  const JsonField routes = root["routes"];
+  std::set<std::string> ids;
+  for (size_t i = 0; i < routes.size(); ++i) {
+    Route r = parse_route(routes.at(i), presets);
+    if (!ids.insert(r.id).second) routes.at(i)["id"].fail("duplicate route id \"" + r.id + "\"");
+    suite.routes.push_back(std::move(r));
+  }
+  if (suite.routes.empty()) routes.fail("a suite needs at least one route");
+  return suite;
+}
+
 }  // namespace
 
 std::vector<std::string> suite_names() {
@@ -225,22 +244,11 @@ Suite load_suite(const std::string& name_or_path) {
   const fs::path file = is_path ? fs::path(name_or_path) : data_path("scenarios/" + name_or_path + ".json");
   if (!is_path && !fs::exists(file))
     throw InputError("suite \"" + name_or_path + "\": no such suite (" + file.string() + "; known: " + join(suite_names()) + ")");
-  const JsonDocument doc = JsonDocument::load(file);
-  const JsonField root = doc.root();
-  root.expect_only({"name", "category", "generator", "routes"});
-  Suite suite;
-  suite.name = root["name"].string();
-  suite.category = category(root["category"]);
-  const std::vector<std::string> presets = terrain_preset_names();
-  const JsonField routes = root["routes"];
-  std::set<std::string> ids;
-  for (size_t i = 0; i < routes.size(); ++i) {
-    Route r = parse_route(routes.at(i), presets);
-    if (!ids.insert(r.id).second) routes.at(i)["id"].fail("duplicate route id \"" + r.id + "\"");
-    suite.routes.push_back(std::move(r));
-  }
-  if (suite.routes.empty()) routes.fail("a suite needs at least one route");
-  return suite;
+  return suite_from_document(JsonDocument::load(file));
+}
+
+Suite parse_suite(const std::string& text, const std::string& name) {
+  return suite_from_document(JsonDocument::parse(text, name));
 }
 
 std::string suite_to_json(const Suite& suite) {

@@ -16,6 +16,10 @@ std::vector<std::string> suite_names();
 /// and the field for anything malformed or out of range.
 Suite load_suite(const std::string& name_or_path);
 
+/// Parses the text of a suite file; `name` stands for the file in error messages. Same checks and
+/// errors as load_suite (which reads the file and calls this).
+Suite parse_suite(const std::string& text, const std::string& name);
+
 /// The canonical JSON text of a suite (stable key order and number formatting, so regenerated files
 /// compare byte for byte).
 std::string suite_to_json(const Suite& suite);

@@ -1,3 +1,3 @@
 file(GLOB SOURCES CONFIGURE_DEPENDS *.cc)
-add_library(offroad_sim STATIC ${SOURCES})
+add_library(offroad_sim OBJECT ${SOURCES})
 target_link_libraries(offroad_sim PUBLIC offroad_core mujoco::mujoco)

@@ -104,7 +104,12 @@ TerrainPreset load_terrain_preset(const std::string& preset, const JsonField* pa
   const std::filesystem::path file = data_path("terrains/" + preset + ".json");
   if (!std::filesystem::exists(file))
     throw InputError("terrain preset \"" + preset + "\": no such preset (" + file.string() + ")");
-  const JsonDocument doc = JsonDocument::load(file);
+  return parse_terrain_preset(preset, read_file(file), file.string(), params);
+}
+
+TerrainPreset parse_terrain_preset(const std::string& preset, const std::string& text, const std::string& file,
+                                   const JsonField* params) {
+  const JsonDocument doc = JsonDocument::parse(text, file);
   TerrainPreset p;
   p.name = preset;
   apply(doc.root(), p, true);

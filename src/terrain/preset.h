@@ -71,6 +71,11 @@ struct TerrainPreset {
 /// in errors). Throws InputError naming the file and field for unknown fields or bad values.
 TerrainPreset load_terrain_preset(const std::string& preset, const JsonField* params = nullptr);
 
+/// The same from the text of a preset file (`file` names it in errors), for callers that hold the
+/// text already; load_terrain_preset reads terrains/<preset>.json and calls this.
+TerrainPreset parse_terrain_preset(const std::string& preset, const std::string& text, const std::string& file,
+                                   const JsonField* params = nullptr);
+
 /// The preset a spec describes (its file plus the spec's params).
 TerrainPreset load_terrain_preset(const TerrainSpec& spec);
 

@@ -87,7 +87,8 @@ TEST(DrivingEnv, RewardsProgressAndEndsEpisodes) {
 TEST(DrivingLearning, PpoOnPrivilegedObservationRaisesTheReturn) {
   ThreadPool pool(2);
   DrivingEnvConfig config;
-  config.height_patch_size = 5;
+  config.inputs.height_patch_size = 5;
+  config.inputs.dense_source = DenseSource::reference;  // PPO itself is under test, not the guidance
   auto envs = make_driving_envs(flat_routes(8), config, 8, &pool);
   ActorCriticConfig network;
   network.initial_log_std = -0.5;

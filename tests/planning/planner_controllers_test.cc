@@ -73,6 +73,8 @@ TEST(PlannerControllers, RegistersAllSevenAndChecksTheirConfiguration) {
 TEST(PlannerControllers, DenseControllerReplansAtFiveHertzAndPassesTheBoulder) {
   const Terrain terrain = testing::corridor_with_boulder();
   PlannerController c("mppi-d*+pid", PlannerController::Algorithm::mppi, true);
+  // the corridor's centreline is the guidance, so the dense planner alone must find the way round
+  c.mutable_parameters().configure({{"guidance", "route"}}, "test");
   const Loop loop = drive(c, terrain, 9.0);
   EXPECT_GT(loop.final_x, 30.0);
   EXPECT_GT(loop.min_clearance, 0.5);

@@ -2,6 +2,8 @@
 
 #include <Eigen/QR>
 #include <cmath>
+#include <iomanip>
+#include <sstream>
 
 #include "offroad/error.h"
 
@@ -442,18 +444,41 @@ Sequential make_cnn_encoder(const CnnEncoderConfig& config, Rng& rng) {
 }
 
 std::unique_ptr<Layer> layer_from_description(const JsonField& d) {
+  // What a description may ask for: features per sample and parameters in all (2^24 floats, 64 MB,
+  // some 50 times the largest network here). Checked before anything is allocated, so a corrupt
+  // size is an InputError, not an int overflow or an allocation failure.
+  constexpr double kMaxFeatures = 1 << 28, kMaxParameters = 1 << 24;
   const std::string type = d["type"].string();
   auto size = [&](const char* key) { return static_cast<int>(d[key].integer(1, 1 << 28)); };
-  if (type == "linear") return std::make_unique<Linear>(size("in"), size("out"));
+  auto limit = [&](double value, double max, const std::string& what) {
+    if (value <= max) return;
+    std::ostringstream os;
+    os << what << " (" << std::setprecision(15) << value << ") exceed the limit of " << max;
+    d.fail(os.str());
+  };
+  if (type == "linear") {
+    const int in = size("in"), out = size("out");
+    limit(static_cast<double>(in) * out + out, kMaxParameters, "parameters");
+    return std::make_unique<Linear>(in, out);
+  }
   if (type == "relu") return std::make_unique<Relu>(size("size"));
   if (type == "tanh") return std::make_unique<Tanh>(size("size"));
   if (type == "elu") return std::make_unique<Elu>(size("size"), static_cast<float>(d["alpha"].number(0.0, 1e6)));
-  if (type == "flatten") return std::make_unique<Flatten>(size("channels"), size("height"), size("width"));
+  if (type == "flatten") {
+    const int c = size("channels"), h = size("height"), w = size("width");
+    limit(static_cast<double>(c) * h * w, kMaxFeatures, "features");
+    return std::make_unique<Flatten>(c, h, w);
+  }
   if (type == "conv2d") {
     const Conv2dShape shape{size("in_channels"), size("height"),   size("width"),
                             size("out_channels"), size("kernel"), size("stride"),
                             static_cast<int>(d["padding"].integer(0, 1 << 20))};
     validate_conv(shape, d.file() + ": " + d.path());
+    limit(static_cast<double>(shape.in_channels) * shape.height * shape.width, kMaxFeatures, "input features");
+    limit(static_cast<double>(shape.out_channels) * shape.out_height() * shape.out_width(), kMaxFeatures,
+          "output features");
+    limit(static_cast<double>(shape.out_channels) * shape.in_channels * shape.kernel * shape.kernel + shape.out_channels,
+          kMaxParameters, "parameters");
     return std::make_unique<Conv2d>(shape);
   }
   if (type == "sequential") {
@@ -464,6 +489,8 @@ std::unique_ptr<Layer> layer_from_description(const JsonField& d) {
       if (layer->input_size() != net->output_size())
         layers.at(i).fail("takes " + std::to_string(layer->input_size()) + " features but the layers before it produce " +
                           std::to_string(net->output_size()));
+      limit(static_cast<double>(net->parameter_count()) + layer->parameter_count(), kMaxParameters,
+            "parameters up to this layer");
       net->add(std::move(layer));
     }
     return net;

@@ -1,0 +1,33 @@
+#include "cli/train_command.h"
+
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "learning/training_pipeline.h"
+
+namespace offroad::cli {
+
+void add_train_command(CLI::App& app) {
+  auto* cmd = app.add_subcommand("train", "Train a learned controller (teacher, tadpo or ppo) into baselines/");
+  auto options = std::make_shared<learning::TrainOptions>();
+  auto seed = std::make_shared<unsigned long long>(0);
+  auto out = std::make_shared<std::string>();
+  auto teacher = std::make_shared<std::string>();
+  cmd->add_option("method", options->method, "teacher, tadpo or ppo")->required();
+  cmd->add_option("--profile", options->profile, "quick (seconds, for CI) or full (the benchmark's run)");
+  cmd->add_option("--seed", *seed, "training seed S");
+  cmd->add_option("--out", *out, "output folder (default baselines/<method>/seed<S>/)");
+  cmd->add_option("--teacher", *teacher, "tadpo: teacher checkpoint (default baselines/teacher/seed<S>/policy.ckpt)");
+  cmd->callback([=] {
+    options->seed = *seed;
+    options->out = *out;
+    options->teacher = *teacher;
+    const learning::TrainResult result = learning::run_training(*options, &std::cout);
+    std::printf("%s: %lld env steps (+%lld teacher buffer) in %.1f s, final return %.3g, success %.2f\n",
+                options->method.c_str(), result.env_steps, result.teacher_buffer_steps, result.seconds,
+                result.last.episodic_return, result.last.success_rate);
+  });
+}
+
+}  // namespace offroad::cli

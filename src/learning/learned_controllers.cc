@@ -1,0 +1,79 @@
+#include "learning/learned_controllers.h"
+
+#include "core/paths.h"
+#include "offroad/error.h"
+
+namespace offroad::learning {
+
+std::filesystem::path default_run_dir(const std::string& method, uint64_t seed) {
+  return data_path("baselines/" + method + "/seed" + std::to_string(seed));
+}
+
+std::filesystem::path default_checkpoint(const std::string& method) {
+  return default_run_dir(method, 0) / "policy.ckpt";
+}
+
+LearnedController::LearnedController(std::string method, PolicyRole role) : method_(std::move(method)), role_(role) {
+  parameters_.string("checkpoint", "", {},
+                     "policy checkpoint file (empty: baselines/" + method_ + "/seed0/policy.ckpt in the data folder)");
+  if (role_ == PolicyRole::teacher) {
+    parameters_
+        .string("dense_guidance", "mppi", {"mppi", "reference"},
+                "the teacher's dense waypoints: MPPI-d's (the paper's) or the route's reference path (as trained)")
+        .integer("dense_budget", 400000, 1000, 1LL << 32, "MPPI-d model steps per plan");
+  }
+}
+
+ObservationSpec LearnedController::observation_spec() const {
+  if (!observer_) throw std::logic_error("internal error: " + method_ + ": observation_spec() before reset()");
+  return observer_->spec();
+}
+
+void LearnedController::reset(const EpisodeContext& context) {
+  const std::string given = parameters_.get_string("checkpoint");
+  const std::filesystem::path path = given.empty() ? default_checkpoint(method_) : std::filesystem::path(given);
+  if (!policy_ || loaded_path_ != path.string()) {
+    policy_ = load_driving_policy(path, role_);
+    loaded_path_ = path.string();
+  }
+  DrivingObservationConfig inputs = policy_->inputs;
+  if (role_ == PolicyRole::teacher) {
+    inputs.dense_source = parameters_.get_string("dense_guidance") == "mppi" ? DenseSource::mppi : DenseSource::reference;
+    inputs.dense_budget = parameters_.get_integer("dense_budget");
+  }
+  observer_ = std::make_unique<DrivingObserver>(inputs, role_ == PolicyRole::teacher, role_ == PolicyRole::student);
+  observer_->reset(context);
+}
+
+Action LearnedController::act(const Observation& observation) {
+  OFFROAD_CHECK(observer_ && policy_, "act() before reset()");
+  DrivingObserver::Assembled assembled = observer_->assemble(observation);
+  EnvObservation obs;
+  if (role_ == PolicyRole::teacher) {
+    obs.vector = std::move(assembled.teacher);
+  } else {
+    obs.vector = std::move(assembled.student);
+    obs.image = std::move(assembled.image);
+  }
+  ObservationBatch batch = ObservationBatch::zeros(policy_->network->layout(), 1);
+  batch.set(0, obs);
+  const nn::Matrix action = policy_->network->act_deterministic(batch);
+  return {static_cast<double>(action(0, 0)), static_cast<double>(action(1, 0))};
+}
+
+PlanView LearnedController::plan_view() const {
+  PlanView view;
+  if (observer_) view.waypoints = role_ == PolicyRole::teacher ? observer_->dense_guidance() : observer_->sparse_waypoints();
+  return view;
+}
+
+void register_learning_controllers(ControllerRegistry& registry) {
+  registry.add({"teacher", "PPO teacher on MPPI-d waypoints and the exact height map (privileged)",
+                [] { return std::make_unique<LearnedController>("teacher", PolicyRole::teacher); }});
+  registry.add({"tadpo", "TADPO student: depth camera, proprioception and MPPI-s waypoints",
+                [] { return std::make_unique<LearnedController>("tadpo", PolicyRole::student); }});
+  registry.add({"ppo", "vanilla PPO on the student observation (depth camera, MPPI-s waypoints)",
+                [] { return std::make_unique<LearnedController>("ppo", PolicyRole::student); }});
+}
+
+}  // namespace offroad::learning

@@ -1,0 +1,58 @@
+// The learned controllers of the comparison table, each driving from a checkpoint in baselines/:
+//
+//   teacher   MPPI-d waypoints + exact height patch + proprioception -> the PPO teacher policy
+//   tadpo     MPPI-s waypoints + depth camera + proprioception      -> the TADPO student
+//   ppo       the same student observation                         -> the vanilla-PPO student
+//
+// The observation is DrivingObserver's, configured from the checkpoint - the code DrivingEnv trains
+// with - and the action is the policy's mean (deterministic at test time).
+//
+// Parameters: `checkpoint` (default baselines/<method>/seed0/policy.ckpt under the data folder;
+// a relative path given by the user is relative to the working directory). The teacher also has
+// `dense_guidance` ("mppi", the default, or "reference": the route's path, as in training) and
+// `dense_budget` (MPPI-d model steps per plan).
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "learning/driving_observation.h"
+#include "learning/policy_checkpoint.h"
+#include "offroad/controller.h"
+#include "offroad/registry.h"
+
+namespace offroad::learning {
+
+/// Where `offroad train <method> --seed S` writes by default: baselines/<method>/seed<S>/.
+std::filesystem::path default_run_dir(const std::string& method, uint64_t seed);
+/// The default checkpoint of a method: default_run_dir(method, 0) / "policy.ckpt".
+std::filesystem::path default_checkpoint(const std::string& method);
+
+class LearnedController : public Controller {
+ public:
+  /// `method` names the controller and its default checkpoint.
+  LearnedController(std::string method, PolicyRole role);
+  std::string name() const override { return method_; }
+  ObservationSpec observation_spec() const override;
+  /// Loads the checkpoint (once per path; InputError naming the file if missing or incompatible).
+  void reset(const EpisodeContext& context) override;
+  Action act(const Observation& observation) override;
+  PlanView plan_view() const override;
+
+  /// The loaded policy (null before the first reset).
+  const DrivingPolicy* policy() const { return policy_ ? &*policy_ : nullptr; }
+
+ private:
+  std::string method_;
+  PolicyRole role_;
+  std::optional<DrivingPolicy> policy_;
+  std::string loaded_path_;
+  std::unique_ptr<DrivingObserver> observer_;
+};
+
+/// Adds `teacher`, `tadpo` and `ppo` to `registry`.
+void register_learning_controllers(ControllerRegistry& registry);
+
+}  // namespace offroad::learning

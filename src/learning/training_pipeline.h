@@ -1,0 +1,72 @@
+// `offroad train teacher|tadpo|ppo`: the whole recipe of each learned row in one place.
+//
+//   teacher  PPO on the privileged observation (DrivingObservationKind::teacher)
+//   tadpo    the frozen teacher fills the teacher buffer once (student observations recorded), then
+//            PPO + TAD minibatches on the student observation (METHOD.md, "TADPO, exactly")
+//   ppo      PPO on the student observation, the same reward: the paper's "vanilla PPO" row
+//
+// Profiles ("quick": the whole pipeline in seconds, for CI; "full": the benchmark's training run)
+// are TrainProfile values, documented in docs/learning.md. A run writes into its folder:
+// policy.ckpt (also every checkpoint_every iterations), training.csv, learning_curve.png and
+// run.json (the profile, the hyperparameters and the figures of the run).
+#pragma once
+
+#include <filesystem>
+#include <ostream>
+#include <string>
+
+#include "learning/actor_critic.h"
+#include "learning/driving_env.h"
+#include "learning/trainer.h"
+
+namespace offroad::learning {
+
+/// The training routes: the train suite's and/or random ones.
+struct TrainingRoutes {
+  bool train_suite = true;           ///< scenarios/train.json
+  int random_count = 0;              ///< plus this many random routes ...
+  int random_terrains = 1;           ///< ... on this many terrains ...
+  std::string random_preset = "hybrid";  ///< ... of this preset
+  RouteOptions random_options;
+  uint64_t random_seed = 7;          ///< fixed, so every training seed sees the same routes
+};
+
+struct TrainProfile {
+  std::string name;
+  TrainingRoutes routes;
+  int num_envs = 8;
+  int threads = 2;                   ///< env stepping threads
+  DrivingEnvConfig env;              ///< observation kind and privileged flag are set per method
+  PpoConfig teacher_ppo;
+  ActorCriticConfig teacher_network;
+  PpoConfig student_ppo;             ///< tadpo and ppo
+  ActorCriticConfig student_network;
+  TadpoConfig tadpo;
+  int checkpoint_every = 10;         ///< iterations between intermediate checkpoints
+};
+
+/// "quick" or "full"; InputError listing them otherwise.
+TrainProfile train_profile(const std::string& name);
+nlohmann::json to_json(const TrainProfile& profile);
+
+struct TrainOptions {
+  std::string method;                ///< teacher, tadpo or ppo
+  std::string profile = "quick";
+  uint64_t seed = 0;
+  std::filesystem::path out;         ///< empty: default_run_dir(method, seed)
+  std::filesystem::path teacher;     ///< tadpo: the teacher checkpoint (empty: baselines/teacher/seed<S>/policy.ckpt)
+};
+
+struct TrainResult {
+  std::filesystem::path checkpoint;
+  long long env_steps = 0;           ///< trained (the teacher buffer not included)
+  long long teacher_buffer_steps = 0;
+  double seconds = 0.0;              ///< whole run, wall-clock
+  IterationStats last;
+};
+
+/// Runs one training. Progress lines (steps/s, ETA) go to `progress` (may be null). Throws
+/// InputError for an unknown method or profile, or an unusable teacher checkpoint.
+TrainResult run_training(const TrainOptions& options, std::ostream* progress);
+
+}  // namespace offroad::learning

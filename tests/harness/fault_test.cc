@@ -1,0 +1,313 @@
+// Fault containment: a controller that misbehaves in every way the harness promises to survive
+// (non-finite actions, exceptions of any type, decisions over the time limit) runs 1000 episodes
+// through run_evaluation; every episode must come back as a record with the right outcome, and
+// the process must not grow. A physics blow-up must end as sim_unstable.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <stdexcept>
+#include <thread>
+
+#include "core/json_reader.h"
+#include "core/paths.h"
+#include "core/random.h"
+#include "harness/episode.h"
+#include "harness/evaluation.h"
+#include "offroad/error.h"
+#include "offroad/registry.h"
+#include "scenario/suite.h"
+#include "terrain/generator.h"
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define OFFROAD_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define OFFROAD_SANITIZED 1
+#endif
+#endif
+
+namespace offroad {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr double kDecisionLimit = 0.2;  // s; the slow fault sleeps 0.25 s, a normal decision takes microseconds
+constexpr int kRoutes = 8;
+constexpr int kRepeats = 125;           // 8 x 125 = 1000 episodes
+
+enum class Fault { none, nan_action, infinite_action, throws, throws_non_std, throws_in_reset, throws_in_spec, slow };
+
+// The fault an episode gets, from the controller's seed: about a third drive normally, 1 in 20 is
+// slow (each costs 0.25 s of wall clock), the rest fail in the other ways (each >= 1 in 20).
+Fault fault_for(uint64_t controller_seed) {
+  const uint64_t r = controller_seed % 20;
+  if (r < 7) return Fault::none;
+  if (r < 9) return Fault::nan_action;
+  if (r < 11) return Fault::infinite_action;
+  if (r < 14) return Fault::throws;
+  if (r < 16) return Fault::throws_non_std;
+  if (r < 18) return Fault::throws_in_reset;
+  if (r < 19) return Fault::throws_in_spec;
+  return Fault::slow;
+}
+// The decision at which the fault strikes (0-based), so that faulty episodes drive a little first.
+int fault_decision(uint64_t controller_seed) { return static_cast<int>((controller_seed >> 8) % 4); }
+
+// The controller's seed as run_episode derives it from the episode seed and the route; the test
+// recomputes it to know which fault each record must show. If the derivation changes, the outcome
+// checks below fail loudly rather than pass.
+uint64_t controller_seed(uint64_t episode_seed, const std::string& route) {
+  return derive_seed(episode_seed, {hash_name(route.c_str()), hash_name("controller")});
+}
+
+/// Drives towards the goal at part throttle, and misbehaves as fault_for() says.
+class FaultInjectingController : public Controller {
+ public:
+  std::string name() const override { return "faulty"; }
+  ObservationSpec observation_spec() const override {
+    if (fault_ == Fault::throws_in_spec) throw std::invalid_argument("injected fault in observation_spec");
+    return {};
+  }
+  void reset(const EpisodeContext& context) override {
+    seed_ = context.seed;
+    fault_ = fault_for(seed_);
+    strike_at_ = fault_decision(seed_);
+    decision_ = 0;
+    goal_ = context.route->goal;
+    if (fault_ == Fault::throws_in_reset) throw std::runtime_error("injected fault in reset");
+  }
+  Action act(const Observation& observation) override {
+    const int decision = decision_++;
+    if (decision == strike_at_) {
+      switch (fault_) {
+        case Fault::nan_action: return {std::numeric_limits<double>::quiet_NaN(), 0.5};
+        case Fault::infinite_action: return {0.0, -std::numeric_limits<double>::infinity()};
+        case Fault::throws:
+          throw std::runtime_error("injected fault at decision " + std::to_string(decision) + " (seed " +
+                                   std::to_string(seed_) + ")");
+        case Fault::throws_non_std: throw 42;  // plugins are foreign code: anything can be thrown
+        case Fault::slow: std::this_thread::sleep_for(std::chrono::milliseconds(250)); break;
+        case Fault::none:
+        case Fault::throws_in_reset:
+        case Fault::throws_in_spec: break;
+      }
+    }
+    const Pose2& pose = observation.state.pose;
+    const double bearing = std::atan2(goal_.y - pose.y, goal_.x - pose.x);
+    const double error = std::remainder(bearing - pose.yaw, 2 * M_PI);
+    return {std::clamp(error, -1.0, 1.0), 0.4};
+  }
+
+ private:
+  uint64_t seed_ = 0;
+  Fault fault_ = Fault::none;
+  int strike_at_ = 0, decision_ = 0;
+  Vec2 goal_;
+};
+
+/// Full throttle straight ahead: harmless on a sound vehicle.
+class FullThrottleController : public Controller {
+ public:
+  std::string name() const override { return "full-throttle"; }
+  ObservationSpec observation_spec() const override { return {}; }
+  void reset(const EpisodeContext&) override {}
+  Action act(const Observation&) override { return {0.0, 1.0}; }
+};
+
+ControllerRegistry test_registry() {
+  ControllerRegistry registry;
+  registry.add({"faulty", "fault injection", [] { return std::make_unique<FaultInjectingController>(); }, "fault_test"});
+  registry.add({"full-throttle", "straight ahead", [] { return std::make_unique<FullThrottleController>(); },
+                "fault_test"});
+  return registry;
+}
+
+// A suite of short straight routes on a small flat map: each episode is a World build and at most
+// ten control steps (time limit 1 s), so a thousand of them fit in well under a minute.
+fs::path write_tiny_suite() {
+  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "fault";
+  fs::create_directories(dir);
+  Suite suite{"fault-tiny", "hybrid", {}};
+  for (int i = 0; i < kRoutes; ++i) {
+    Route r;
+    r.id = "fault-" + std::to_string(i + 1);
+    r.category = "hybrid";
+    r.terrain = {"flat", 1, {{"size_m", 64}, {"edge_margin_m", 4}}};
+    const double y = -14.0 + 4.0 * i;
+    r.start = {-6.0, y, 0.0};
+    r.goal = {6.0, y};
+    r.goal_radius = 1.0;
+    r.time_limit_s = 1.0;
+    r.reference_path = {{-6.0, y}, {0.0, y}, {6.0, y}};
+    suite.routes.push_back(r);
+  }
+  const fs::path file = dir / "fault-tiny.json";
+  write_file_atomic(file, suite_to_json(suite));
+  return file;
+}
+
+// Resident set size in bytes (second field of /proc/self/statm, in pages).
+long resident_bytes() {
+  std::ifstream statm("/proc/self/statm");
+  long size = 0, resident = 0;
+  statm >> size >> resident;
+  return resident * sysconf(_SC_PAGESIZE);
+}
+
+bool is_harness_outcome(Outcome o) {
+  return o == Outcome::controller_error || o == Outcome::controller_timeout || o == Outcome::sim_unstable;
+}
+
+TEST(FaultContainment, ThousandFaultyEpisodesAreAllRecordedAndMemoryStaysFlat) {
+  const ControllerRegistry registry = test_registry();
+  EvalConfig config;
+  config.controller = "faulty";
+  config.suite = write_tiny_suite().string();
+  config.repeats = kRepeats;
+  config.seed = 1000;
+  config.jobs = 2;
+  config.progress = false;
+  config.episode.decision_time_limit_s = kDecisionLimit;
+  std::atomic<int> finished = 0;
+  long rss_after_200 = 0;
+  config.on_episode = [&](const EpisodeRecord&) {
+    if (++finished == 200) rss_after_200 = resident_bytes();
+  };
+
+  const EvalResult result = run_evaluation(config, registry);
+  const long rss_after_1000 = resident_bytes();
+
+  ASSERT_EQ(result.records.size(), static_cast<size_t>(kRoutes * kRepeats));
+  std::map<Fault, int> seen;
+  for (size_t i = 0; i < result.records.size(); ++i) {
+    const EpisodeRecord& r = result.records[i];
+    // sorted by (route_index, seed) with nothing missing or doubled
+    ASSERT_EQ(r.route_index, static_cast<int>(i) / kRepeats);
+    ASSERT_EQ(r.seed, config.seed + i % kRepeats);
+    ASSERT_EQ(r.route, "fault-" + std::to_string(r.route_index + 1));
+    const uint64_t cseed = controller_seed(r.seed, r.route);
+    const Fault fault = fault_for(cseed);
+    const int strike = fault_decision(cseed);
+    ++seen[fault];
+    const std::string where = r.route + " seed " + std::to_string(r.seed) + ": " + outcome_name(r.outcome) +
+                              " \"" + r.detail + "\"";
+    switch (fault) {
+      case Fault::none:
+        EXPECT_FALSE(is_harness_outcome(r.outcome)) << where;
+        EXPECT_NE(r.outcome, Outcome::none) << where;
+        EXPECT_GE(r.decisions, 1) << where;
+        break;
+      case Fault::nan_action:
+      case Fault::infinite_action:
+        EXPECT_EQ(r.outcome, Outcome::controller_error) << where;
+        EXPECT_EQ(r.detail.rfind("non-finite action", 0), 0u) << where;
+        EXPECT_EQ(r.decisions, strike + 1) << where;
+        break;
+      case Fault::throws:
+        EXPECT_EQ(r.outcome, Outcome::controller_error) << where;
+        EXPECT_EQ(r.detail, "act: injected fault at decision " + std::to_string(strike) + " (seed " +
+                                std::to_string(cseed) + ")")
+            << where;
+        break;
+      case Fault::throws_non_std:
+        EXPECT_EQ(r.outcome, Outcome::controller_error) << where;
+        EXPECT_EQ(r.detail.rfind("act: ", 0), 0u) << where;
+        EXPECT_NE(r.detail.find("unknown exception"), std::string::npos) << where;
+        EXPECT_EQ(r.decisions, strike + 1) << where;
+        break;
+      case Fault::throws_in_reset:
+        EXPECT_EQ(r.outcome, Outcome::controller_error) << where;
+        EXPECT_EQ(r.detail, "reset: injected fault in reset") << where;
+        EXPECT_EQ(r.decisions, 0) << where;
+        break;
+      case Fault::throws_in_spec:
+        EXPECT_EQ(r.outcome, Outcome::controller_error) << where;
+        EXPECT_EQ(r.detail, "observation_spec: injected fault in observation_spec") << where;
+        EXPECT_EQ(r.decisions, 0) << where;
+        break;
+      case Fault::slow:
+        EXPECT_EQ(r.outcome, Outcome::controller_timeout) << where;
+        EXPECT_NE(r.detail.find("limit 0.2"), std::string::npos) << where;
+        EXPECT_EQ(r.decisions, strike + 1) << where;
+        break;
+    }
+    if (testing::Test::HasFailure()) break;  // one broken episode explains the rest
+  }
+  // every kind of fault was exercised, many times
+  for (Fault f : {Fault::none, Fault::nan_action, Fault::infinite_action, Fault::throws, Fault::throws_non_std,
+                  Fault::throws_in_reset, Fault::throws_in_spec, Fault::slow})
+    EXPECT_GE(seen[f], 20) << "fault " << static_cast<int>(f);
+  EXPECT_EQ(result.metrics.episodes, kRoutes * kRepeats);
+
+#ifndef OFFROAD_SANITIZED
+  // Each episode builds and frees a World: an mjModel and mjData of several hundred kB, a 64 x 64
+  // heightfield, the controller and the record's trajectory. Leaking any of them on a fault path
+  // (the path 2 in 3 of these episodes take) would add at least ~100 kB per episode, so 80 MB over
+  // the last 800. The allowance of 24 MB covers what is not a leak: malloc arenas and the records
+  // vector still settling after the first 200 episodes (measured: a few MB). Small leaks are the
+  // asan preset's LeakSanitizer's to find; under the sanitizers RSS measures their own shadow
+  // memory and quarantine instead, so the check is skipped there.
+  ASSERT_GT(rss_after_200, 0);
+  EXPECT_LT(rss_after_1000 - rss_after_200, 24L << 20)
+      << "RSS after 200 episodes " << (rss_after_200 >> 20) << " MB, after 1000 " << (rss_after_1000 >> 20) << " MB";
+#endif
+}
+
+// A vehicle whose drive motors are geared up 1e12 times sits still happily (the settling at the
+// start pose brakes with zero drive), but full throttle makes MuJoCo's accelerations overflow.
+std::string exploding_vehicle() {
+  std::string mjcf = read_file(data_path("models/vehicle.xml"));
+  const std::string motor = "gear=\"1\" ctrllimited=\"true\" ctrlrange=\"-1000 1000\"";
+  int replaced = 0;
+  for (size_t at = mjcf.find(motor); at != std::string::npos; at = mjcf.find(motor, at), ++replaced)
+    mjcf.replace(at, 8, "gear=\"1e12\"");
+  EXPECT_EQ(replaced, 4) << "models/vehicle.xml changed: update the drive motors this test gears up";
+  return mjcf;
+}
+
+TEST(FaultContainment, PhysicsBlowUpEndsAsSimUnstable) {
+  const ControllerRegistry registry = test_registry();
+  EvalConfig config;
+  config.controller = "full-throttle";
+  config.suite = write_tiny_suite().string();
+  config.routes = 2;
+  config.repeats = 2;
+  config.jobs = 2;
+  config.progress = false;
+  config.episode.world.vehicle_mjcf = exploding_vehicle();
+  const EvalResult result = run_evaluation(config, registry);
+  ASSERT_EQ(result.records.size(), 4u);
+  for (const EpisodeRecord& r : result.records) {
+    EXPECT_EQ(r.outcome, Outcome::sim_unstable) << r.route << ": " << outcome_name(r.outcome) << " " << r.detail;
+    EXPECT_FALSE(r.detail.empty());
+    EXPECT_LT(r.duration_s, 1.0) << "the episode should end when the physics does";
+  }
+}
+
+TEST(FaultContainment, NonFiniteStateEndsAsSimUnstable) {
+  const Suite suite = load_suite(write_tiny_suite().string());
+  const auto terrain = std::make_shared<const Terrain>(generate_terrain(suite.routes[0].terrain));
+  FullThrottleController controller;
+  int steps = 0;
+  // the observer sees the live World between steps; poisoning a velocity there is what a solver
+  // blow-up does between two substeps
+  const StepObserver poison = [&](const World& world, const Observation&, const Action&, const Controller&) {
+    if (++steps == 3) const_cast<mjData*>(world.data())->qvel[0] = std::numeric_limits<double>::quiet_NaN();
+  };
+  const EpisodeRecord r = run_episode(suite.routes[0], terrain, controller, 7, {}, poison);
+  EXPECT_EQ(r.outcome, Outcome::sim_unstable) << outcome_name(r.outcome) << " " << r.detail;
+  EXPECT_EQ(r.decisions, 4);
+  EXPECT_FALSE(r.detail.empty());
+}
+
+}  // namespace
+}  // namespace offroad

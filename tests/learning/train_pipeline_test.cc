@@ -1,0 +1,137 @@
+// The learned rows end to end through the command line, as CI runs them: train a teacher (quick
+// profile), fill TADPO's teacher buffer from it and train the student, then evaluate the student
+// as the `tadpo` controller from its checkpoint.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "learning/learned_controllers.h"
+#include "offroad/error.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CommandResult {
+  int code = -1;
+  std::string output;
+};
+
+CommandResult run(const std::string& args) {
+  const std::string cmd = std::string(OFFROAD_BINARY) + " " + args + " 2>&1";
+  CommandResult r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  while (fgets(buf.data(), buf.size(), pipe)) r.output += buf.data();
+  const int status = pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+int csv_rows(const fs::path& file) {
+  std::ifstream in(file);
+  int rows = 0;
+  for (std::string line; std::getline(in, line);) rows += line.empty() ? 0 : 1;
+  return rows - 1;
+}
+
+TEST(TrainPipeline, TeacherThenTadpoThenEvaluation) {
+  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "train_pipeline";
+  fs::remove_all(dir);
+  const fs::path teacher = dir / "teacher", student = dir / "tadpo", eval = dir / "eval";
+
+  const CommandResult t = run("train teacher --profile quick --seed 3 --out " + teacher.string());
+  ASSERT_EQ(t.code, 0) << t.output;
+  EXPECT_NE(t.output.find("steps/s"), std::string::npos) << t.output;
+  EXPECT_NE(t.output.find("ETA"), std::string::npos) << t.output;
+  for (const char* f : {"policy.ckpt", "training.csv", "learning_curve.png", "run.json"})
+    EXPECT_TRUE(fs::exists(teacher / f)) << f;
+  EXPECT_EQ(csv_rows(teacher / "training.csv"), 3);
+
+  const CommandResult s = run("train tadpo --profile quick --seed 3 --out " + student.string() + " --teacher " +
+                              (teacher / "policy.ckpt").string());
+  ASSERT_EQ(s.code, 0) << s.output;
+  EXPECT_NE(s.output.find("teacher buffer: 128 steps"), std::string::npos) << s.output;
+  ASSERT_TRUE(fs::exists(student / "policy.ckpt"));
+  // the update mixed teacher minibatches in
+  std::ifstream csv(student / "training.csv");
+  std::string line;
+  std::getline(csv, line);  // header; teacher_minibatches is the 16th column
+  int teacher_minibatches = 0;
+  while (std::getline(csv, line)) {
+    std::stringstream cells(line);
+    std::string cell;
+    for (int k = 0; k < 16 && std::getline(cells, cell, ','); ++k) {}
+    teacher_minibatches += std::stoi(cell);
+  }
+  EXPECT_GT(teacher_minibatches, 0);
+  const nlohmann::json run_info = nlohmann::json::parse(std::ifstream(student / "run.json"));
+  EXPECT_EQ(run_info["teacher_buffer_steps"], 128);
+  EXPECT_EQ(run_info["method"], "tadpo");
+
+  const std::string config = "'{\"checkpoint\": \"" + (student / "policy.ckpt").string() + "\"}'";
+  const CommandResult e =
+      run("eval --controller tadpo --suite hybrid --routes 1 --config " + config + " --out " + eval.string());
+  ASSERT_EQ(e.code, 0) << e.output;
+  std::ifstream episodes(eval / "episodes.jsonl");
+  ASSERT_TRUE(std::getline(episodes, line));
+  const nlohmann::json record = nlohmann::json::parse(line);
+  EXPECT_EQ(record["controller"], "tadpo");
+  EXPECT_GT(record["decisions"].get<int>(), 1) << "the student drove (no controller error at reset)";
+  EXPECT_NE(record["outcome"], "controller_error") << record.dump();
+
+  // the teacher checkpoint is not a student: the tadpo controller refuses it, naming the file
+  const std::string wrong = "'{\"checkpoint\": \"" + (teacher / "policy.ckpt").string() + "\"}'";
+  const CommandResult w = run("eval --controller tadpo --suite hybrid --routes 1 --config " + wrong + " --out " +
+                              (dir / "wrong").string());
+  std::ifstream wrong_episodes(dir / "wrong" / "episodes.jsonl");
+  ASSERT_TRUE(std::getline(wrong_episodes, line)) << w.output;
+  const nlohmann::json refused = nlohmann::json::parse(line);
+  EXPECT_EQ(refused["outcome"], "controller_error");
+  const std::string detail = refused["detail"];
+  EXPECT_NE(detail.find("holds a teacher policy"), std::string::npos) << detail;
+  EXPECT_NE(detail.find((teacher / "policy.ckpt").string()), std::string::npos) << detail;
+}
+
+TEST(TrainPipeline, BadInputNamesTheCulprit) {
+  const CommandResult m = run("train nosuch --profile quick");
+  EXPECT_EQ(m.code, 2) << m.output;
+  EXPECT_NE(m.output.find("nosuch"), std::string::npos) << m.output;
+  const CommandResult p = run("train teacher --profile huge");
+  EXPECT_EQ(p.code, 2) << p.output;
+  EXPECT_NE(p.output.find("huge"), std::string::npos) << p.output;
+  const fs::path missing = fs::path(OFFROAD_TEST_TMP) / "no_such_teacher.ckpt";
+  const CommandResult t = run("train tadpo --profile quick --teacher " + missing.string() + " --out " +
+                              (fs::path(OFFROAD_TEST_TMP) / "tadpo_no_teacher").string());
+  EXPECT_EQ(t.code, 2) << t.output;
+  EXPECT_NE(t.output.find("no_such_teacher.ckpt"), std::string::npos) << t.output;
+}
+
+TEST(LearnedControllers, MissingCheckpointIsAnInputErrorNamingTheFile) {
+  offroad::learning::LearnedController controller("tadpo", offroad::learning::PolicyRole::student);
+  controller.mutable_parameters().configure({{"checkpoint", "/nonexistent/student.ckpt"}}, "test");
+  offroad::Route route;
+  route.reference_path = {{0, 0}, {10, 0}};
+  route.goal = {10, 0};
+  offroad::Terrain terrain;
+  offroad::EpisodeContext context;
+  context.route = &route;
+  context.terrain = &terrain;
+  try {
+    controller.reset(context);
+    FAIL() << "expected an InputError";
+  } catch (const offroad::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/student.ckpt"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
