@@ -26,10 +26,4 @@ phase() {
 
 phase configure cmake --preset "$preset" >/dev/null
 phase build cmake --build --preset "$preset"
-# ThreadSanitizer's shadow memory layout needs the address space of a non-randomised process on
-# kernels with high mmap entropy (gcc 12's libtsan aborts with "unexpected memory mapping" otherwise).
-if [ "$preset" = tsan ] && command -v setarch >/dev/null; then
-  phase test setarch "$(uname -m)" -R ctest --preset "$preset" "$@"
-else
-  phase test ctest --preset "$preset" "$@"
-fi
+phase test ctest --preset "$preset" "$@"
