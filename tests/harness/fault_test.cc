@@ -4,6 +4,8 @@
 // the process must not grow. A physics blow-up must end as sim_unstable.
 #include <gtest/gtest.h>
 
+#include <malloc.h>
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -155,8 +157,11 @@ fs::path write_tiny_suite() {
   return file;
 }
 
-// Resident set size in bytes (second field of /proc/self/statm, in pages).
+// Resident set size in bytes (second field of /proc/self/statm, in pages), after handing freed heap
+// pages back to the kernel: otherwise memory freed in one thread's malloc arena and not yet reused
+// stays resident and reads as growth that is not a leak (seen under heavy machine load).
 long resident_bytes() {
+  malloc_trim(0);
   std::ifstream statm("/proc/self/statm");
   long size = 0, resident = 0;
   statm >> size >> resident;
