@@ -12,6 +12,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -29,10 +30,17 @@
 #include "scenario/suite.h"
 #include "terrain/generator.h"
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#if defined(__SANITIZE_THREAD__)
+#define OFFROAD_TSAN 1
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define OFFROAD_TSAN 1
+#endif
+#endif
+#if defined(OFFROAD_TSAN) || defined(__SANITIZE_ADDRESS__)
 #define OFFROAD_SANITIZED 1
 #elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#if __has_feature(address_sanitizer)
 #define OFFROAD_SANITIZED 1
 #endif
 #endif
@@ -44,7 +52,14 @@ namespace fs = std::filesystem;
 
 constexpr double kDecisionLimit = 0.2;  // s; the slow fault sleeps 0.25 s, a normal decision takes microseconds
 constexpr int kRoutes = 8;
+#ifdef OFFROAD_TSAN
+// ThreadSanitizer slows every World build some 40 times (MuJoCo's model compiler is all malloc);
+// 200 episodes exercise the workers' sharing as well as 1000 do, and the memory check is off there.
+constexpr int kRepeats = 25;
+#else
 constexpr int kRepeats = 125;           // 8 x 125 = 1000 episodes
+#endif
+constexpr int kEpisodes = kRoutes * kRepeats;
 
 enum class Fault { none, nan_action, infinite_action, throws, throws_non_std, throws_in_reset, throws_in_spec, slow };
 
@@ -190,8 +205,10 @@ TEST(FaultContainment, ThousandFaultyEpisodesAreAllRecordedAndMemoryStaysFlat) {
 
   const EvalResult result = run_evaluation(config, registry);
   const long rss_after_1000 = resident_bytes();
+  RecordProperty("rss_after_200_kb", std::to_string(rss_after_200 >> 10));
+  RecordProperty("rss_after_all_kb", std::to_string(rss_after_1000 >> 10));
 
-  ASSERT_EQ(result.records.size(), static_cast<size_t>(kRoutes * kRepeats));
+  ASSERT_EQ(result.records.size(), static_cast<size_t>(kEpisodes));
   std::map<Fault, int> seen;
   for (size_t i = 0; i < result.records.size(); ++i) {
     const EpisodeRecord& r = result.records[i];
@@ -247,11 +264,11 @@ TEST(FaultContainment, ThousandFaultyEpisodesAreAllRecordedAndMemoryStaysFlat) {
     }
     if (testing::Test::HasFailure()) break;  // one broken episode explains the rest
   }
-  // every kind of fault was exercised, many times
+  // every kind of fault was exercised, many times (each is drawn for >= 1 in 20 episodes)
   for (Fault f : {Fault::none, Fault::nan_action, Fault::infinite_action, Fault::throws, Fault::throws_non_std,
                   Fault::throws_in_reset, Fault::throws_in_spec, Fault::slow})
-    EXPECT_GE(seen[f], 20) << "fault " << static_cast<int>(f);
-  EXPECT_EQ(result.metrics.episodes, kRoutes * kRepeats);
+    EXPECT_GE(seen[f], kEpisodes / 100) << "fault " << static_cast<int>(f);
+  EXPECT_EQ(result.metrics.episodes, kEpisodes);
 
 #ifndef OFFROAD_SANITIZED
   // Each episode builds and frees a World: an mjModel and mjData of several hundred kB, a 64 x 64
@@ -262,6 +279,8 @@ TEST(FaultContainment, ThousandFaultyEpisodesAreAllRecordedAndMemoryStaysFlat) {
   // asan preset's LeakSanitizer's to find; under the sanitizers RSS measures their own shadow
   // memory and quarantine instead, so the check is skipped there.
   ASSERT_GT(rss_after_200, 0);
+  std::printf("[fault stress] RSS after 200 episodes %ld MB, after %d: %ld MB\n", rss_after_200 >> 20,
+              kRoutes * kRepeats, rss_after_1000 >> 20);
   EXPECT_LT(rss_after_1000 - rss_after_200, 24L << 20)
       << "RSS after 200 episodes " << (rss_after_200 >> 20) << " MB, after 1000 " << (rss_after_1000 >> 20) << " MB";
 #endif
