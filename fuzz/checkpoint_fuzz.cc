@@ -7,6 +7,8 @@
 // architecture instead of all stopping at the length prefix or the checksum.
 #include "fuzz_target.h"
 
+#include <cstdio>
+#include <optional>
 #include <stdexcept>
 
 #include "core/json_reader.h"

@@ -53,8 +53,9 @@ namespace fs = std::filesystem;
 constexpr double kDecisionLimit = 0.2;  // s; the slow fault sleeps 0.25 s, a normal decision takes microseconds
 constexpr int kRoutes = 8;
 #ifdef OFFROAD_TSAN
-// ThreadSanitizer slows every World build some 40 times (MuJoCo's model compiler is all malloc);
-// 200 episodes exercise the workers' sharing as well as 1000 do, and the memory check is off there.
+// Under ThreadSanitizer the 1000 episodes took 870 s on the loaded 2-core machine (ASan: ~100 s): every
+// World build is malloc-heavy MuJoCo model compilation, which TSan intercepts. 200 episodes (~45 s on
+// an idle machine) exercise the workers' sharing as well as 1000 do; the memory check is off there.
 constexpr int kRepeats = 25;
 #else
 constexpr int kRepeats = 125;           // 8 x 125 = 1000 episodes
