@@ -176,18 +176,6 @@ void DrivingObserver::reset(const EpisodeContext& context) {
   frames_.clear();
 }
 
-ModelState DrivingObserver::model_state(const Observation& observation) const {
-  const VehicleState& v = observation.state;
-  ModelState s;
-  s.x = v.pose.x;
-  s.y = v.pose.y;
-  s.yaw = v.pose.yaw;
-  s.speed = std::max(0.0, v.speed);
-  s.steer = std::clamp(v.steer_angle / vehicle_.max_steer_angle, -1.0, 1.0);
-  s.throttle = std::clamp(observation.previous_action.throttle, -1.0, 1.0);
-  return s;
-}
-
 void DrivingObserver::update_dense(const Observation& observation) {
   const Vec2 p = observation.state.pose.position();
   reference_progress_ = reference_.project(p, reference_progress_ - 5.0, reference_progress_ + 30.0);
@@ -195,7 +183,7 @@ void DrivingObserver::update_dense(const Observation& observation) {
   const double time = observation.state.time;
   if (have_dense_ && time - dense_time_ < config_.dense_replan_period_s - 1e-9) return;
   PlanRequest request;
-  request.state = model_state(observation);
+  request.state = model_state_from(observation, vehicle_);
   request.guidance = route_->reference_path;
   request.goal = route_->goal;
   request.time = time;
@@ -218,7 +206,7 @@ void DrivingObserver::update_sparse(const Observation& observation) {
   }
   if (!due) return;
   PlanRequest request;
-  request.state = model_state(observation);
+  request.state = model_state_from(observation, vehicle_);
   request.guidance = route_->reference_path;
   request.goal = route_->goal;
   request.time = time;

@@ -121,7 +121,6 @@ class DrivingObserver {
   const DrivingObservationConfig& config() const { return config_; }
 
  private:
-  ModelState model_state(const Observation& observation) const;
   void update_dense(const Observation& observation);
   void update_sparse(const Observation& observation);
   std::vector<float> proprioception(const Observation& observation) const;

@@ -117,18 +117,6 @@ void PlannerController::reset(const EpisodeContext& context) {
   dense_plan_ = Plan{};
 }
 
-ModelState PlannerController::model_state(const Observation& observation) const {
-  const VehicleState& v = observation.state;
-  ModelState s;
-  s.x = v.pose.x;
-  s.y = v.pose.y;
-  s.yaw = v.pose.yaw;
-  s.speed = std::max(0.0, v.speed);
-  s.steer = std::clamp(v.steer_angle / vehicle_.max_steer_angle, -1.0, 1.0);
-  s.throttle = std::clamp(observation.previous_action.throttle, -1.0, 1.0);
-  return s;
-}
-
 void PlannerController::replan_sparse(const ModelState& state, double time) {
   PlanRequest request;
   request.state = state;
@@ -147,7 +135,7 @@ void PlannerController::replan_sparse(const ModelState& state, double time) {
 
 Action PlannerController::act(const Observation& observation) {
   const double time = observation.state.time;
-  const ModelState state = model_state(observation);
+  const ModelState state = model_state_from(observation, vehicle_);
   if (use_sparse_guidance_) {
     bool due = !have_sparse_ || time - sparse_time_ >= sparse_period_ - 1e-9;
     if (!due && sparse_waypoints_.size() >= 2) {

@@ -40,7 +40,6 @@ class PlannerController : public Controller {
 
  private:
   void replan_sparse(const ModelState& state, double time);
-  ModelState model_state(const Observation& observation) const;
 
   std::string name_;
   Algorithm algorithm_;

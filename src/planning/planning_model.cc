@@ -413,4 +413,16 @@ void PlanningModel::attitude(double x, double y, double yaw, double* roll, doubl
   if (height) *height = s.height;
 }
 
+ModelState model_state_from(const Observation& observation, const VehicleInfo& vehicle) {
+  const VehicleState& v = observation.state;
+  ModelState s;
+  s.x = v.pose.x;
+  s.y = v.pose.y;
+  s.yaw = v.pose.yaw;
+  s.speed = std::max(0.0, v.speed);
+  s.steer = std::clamp(v.steer_angle / vehicle.max_steer_angle, -1.0, 1.0);
+  s.throttle = std::clamp(observation.previous_action.throttle, -1.0, 1.0);
+  return s;
+}
+
 }  // namespace offroad

@@ -107,6 +107,10 @@ struct ModelState {
   double throttle = 0;    ///< the last throttle command (the smoothness term's reference)
 };
 
+/// The planning model's state for the vehicle in an observation (the model never reverses, so a
+/// negative speed reads as 0).
+ModelState model_state_from(const Observation& observation, const VehicleInfo& vehicle);
+
 /// What a rollout is scored against in one plan: a target point ahead on the guidance, the guidance
 /// line through the vehicle's projection, and the desired speed.
 struct RolloutTarget {
