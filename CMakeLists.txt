@@ -30,6 +30,13 @@ find_package(CLI11 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+# optional: without MPI, --shard and `offroad merge` still split a run across machines
+find_package(MPI COMPONENTS CXX QUIET)
+if(MPI_CXX_FOUND)
+  message(STATUS "MPI found: offroad eval|table run across mpirun ranks")
+else()
+  message(STATUS "MPI not found: building without mpirun support (--shard and merge still work)")
+endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 

@@ -1,18 +1,23 @@
 // Environment steps per second of the DrivingEnv on 2 threads (8 envs), for the privileged teacher
 // observation (no rendering; dense waypoints from the reference path or from MPPI-d at two budgets)
 // and the camera student observation (one 64x64 depth render per env step, MPPI-s waypoints), on
-// short routes of the flat preset and on train-suite routes. items_per_second = env steps/s. Policy
-// inference is not included there; BM_StudentInference / BM_TeacherInference time one action on one
-// core (items_per_second = actions/s).
+// short routes of the flat preset, on train-suite routes and on the `full` training profile's route
+// list (train suite + random hybrid routes, ~60 terrains). items_per_second = env steps/s of wall
+// time; steps_per_cpu_s = env steps per CPU second of the whole process (comparable on a loaded
+// machine; two idle cores give about twice that). Policy inference is not included there;
+// BM_StudentInference / BM_TeacherInference time one action on one core (items_per_second =
+// actions/s).
 //
 // Run as `rl_bench` (it sets LP_NUM_THREADS=0 itself, like the CLI).
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
+#include <ctime>
 
 #include "core/thread_pool.h"
 #include "learning/driving_env.h"
 #include "learning/policy_checkpoint.h"
+#include "learning/training_pipeline.h"
 #include "scenario/suite.h"
 
 namespace offroad::learning {
@@ -38,14 +43,39 @@ std::shared_ptr<const std::vector<DrivingRoute>> train_routes() {
   return routes;
 }
 
+// CPU seconds of the whole process (every thread), so figures on a loaded machine can be compared.
+double process_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+// The routes of the `full` training profile: the train suite plus its random routes (~60 terrains).
+std::shared_ptr<const std::vector<DrivingRoute>> full_profile_routes() {
+  static auto routes = [] {
+    const TrainingRoutes r = train_profile("full").routes;
+    std::vector<DrivingRoute> all = routes_from_suite(load_suite("train"));
+    std::vector<DrivingRoute> random =
+        random_routes(r.random_preset, r.random_count, r.random_terrains, r.random_options, r.random_seed);
+    all.insert(all.end(), random.begin(), random.end());
+    return std::make_shared<const std::vector<DrivingRoute>>(std::move(all));
+  }();
+  return routes;
+}
+
 void run(benchmark::State& state, std::shared_ptr<const std::vector<DrivingRoute>> routes, DrivingEnvConfig config) {
   ThreadPool pool(2);
   auto envs = make_driving_envs(routes, config, 8, &pool);
   envs->reset_all(1);
   nn::Matrix actions(2, envs->num_envs());
   for (int e = 0; e < envs->num_envs(); ++e) actions.col(e) << 0.1f * (e % 3 - 1), 0.6f;
+  const double cpu_start = process_cpu_seconds();
   for (auto _ : state) benchmark::DoNotOptimize(envs->step(actions));
+  const double cpu = process_cpu_seconds() - cpu_start;
+  const double steps = static_cast<double>(state.iterations()) * envs->num_envs();
   state.SetItemsProcessed(state.iterations() * envs->num_envs());
+  // env steps per CPU second of the process: what two otherwise idle cores would reach (x2)
+  state.counters["steps_per_cpu_s"] = cpu > 0 ? steps / cpu : 0.0;
 }
 
 DrivingEnvConfig teacher(DenseSource source, long long budget = 400000) {
@@ -75,14 +105,40 @@ void BM_StudentReferenceWaypoints(benchmark::State& s) {
 }
 void BM_TeacherTrainRoutes(benchmark::State& s) { run(s, train_routes(), teacher(DenseSource::mppi, 25000)); }
 void BM_StudentTrainRoutes(benchmark::State& s) { run(s, train_routes(), student()); }
+// Episode starts (8 envs reset on the pool, seeds drawing new routes each time): the per-episode
+// work of the student env - a World for the route, a Renderer for it on the worker thread, the first
+// MPPI-s plan and depth frame. items_per_second = episode starts/s; steps_per_cpu_s counts starts.
+void BM_StudentEpisodeStarts(benchmark::State& state) {
+  ThreadPool pool(2);
+  auto envs = make_driving_envs(train_routes(), student(), 8, &pool);
+  envs->reset_all(1);
+  uint64_t seed = 2;
+  const double cpu_start = process_cpu_seconds();
+  for (auto _ : state) benchmark::DoNotOptimize(envs->reset_all(seed++));
+  const double cpu = process_cpu_seconds() - cpu_start;
+  state.SetItemsProcessed(state.iterations() * envs->num_envs());
+  state.counters["steps_per_cpu_s"] = cpu > 0 ? state.iterations() * envs->num_envs() / cpu : 0.0;
+}
+
+void BM_TeacherFullProfileRoutes(benchmark::State& s) { run(s, full_profile_routes(), train_profile("full").env); }
+void BM_StudentFullProfileRoutes(benchmark::State& s) {
+  DrivingEnvConfig c = train_profile("full").env;
+  c.observation = DrivingObservationKind::student;
+  run(s, full_profile_routes(), c);
+}
 
 BENCHMARK(BM_TeacherReferenceGuidance)->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 BENCHMARK(BM_TeacherMppiGuidance)->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 BENCHMARK(BM_TeacherMppiGuidanceRealTimeBudget)->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 BENCHMARK(BM_StudentObservation)->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
 BENCHMARK(BM_StudentReferenceWaypoints)->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
-BENCHMARK(BM_TeacherTrainRoutes)->Unit(benchmark::kMillisecond)->MinTime(5.0)->UseRealTime();
-BENCHMARK(BM_StudentTrainRoutes)->Unit(benchmark::kMillisecond)->MinTime(5.0)->UseRealTime();
+// A fixed 300 steps per env on the route lists: every env's episode ends (stuck, at 150 steps)
+// twice, so the per-episode work (World, Renderer, MPPI-s replanning) is in the figure.
+BENCHMARK(BM_TeacherTrainRoutes)->Unit(benchmark::kMillisecond)->Iterations(300)->UseRealTime();
+BENCHMARK(BM_StudentTrainRoutes)->Unit(benchmark::kMillisecond)->Iterations(300)->UseRealTime();
+BENCHMARK(BM_StudentEpisodeStarts)->Unit(benchmark::kMillisecond)->Iterations(24)->UseRealTime();
+BENCHMARK(BM_TeacherFullProfileRoutes)->Unit(benchmark::kMillisecond)->Iterations(300)->UseRealTime();
+BENCHMARK(BM_StudentFullProfileRoutes)->Unit(benchmark::kMillisecond)->Iterations(300)->UseRealTime();
 
 // One deterministic action of a freshly initialised network with the full profile's shapes.
 void inference(benchmark::State& state, PolicyRole role) {

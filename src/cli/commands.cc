@@ -11,6 +11,8 @@
 #include "core/paths.h"
 #include "harness/evaluation.h"
 #include "harness/plugins.h"
+#include "harness/run_files.h"
+#include "harness/stop_request.h"
 #include "harness/table.h"
 #include "harness/video_episode.h"
 #include "offroad/error.h"
@@ -24,6 +26,48 @@ namespace fs = std::filesystem;
 
 namespace {
 int g_exit_code = 0;
+std::vector<std::string> g_arguments;
+
+/// The command line as a shell would need it typed again (single quotes where needed).
+std::string quoted_command_line() {
+  std::string line;
+  for (const auto& arg : g_arguments) {
+    const bool plain = !arg.empty() && arg.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                                             "0123456789-_./=:,+@%") == std::string::npos;
+    std::string q = arg;
+    if (!plain) {
+      q = "'";
+      for (char c : arg) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+      q += "'";
+    }
+    line += (line.empty() ? "" : " ") + q;
+  }
+  return line;
+}
+
+/// One line on stderr after a Ctrl-C: what was kept and the command that continues the run.
+void report_interrupted(int done, int expected, const fs::path& folder) {
+  if (folder.empty()) {
+    std::fprintf(stderr, "offroad: interrupted after %d of %d episodes; nothing was written (no --out), so the run "
+                 "cannot be resumed\n", done, expected);
+  } else {
+    std::string command = quoted_command_line();
+    bool has_resume = false;
+    for (const auto& arg : g_arguments) has_resume = has_resume || arg == "--resume" || arg.rfind("--resume=", 0) == 0;
+    if (!has_resume) command += " --resume " + folder.string();
+    std::fprintf(stderr, "offroad: interrupted: %d of %d episodes recorded in %s; resume with: %s\n", done, expected,
+                 folder.string().c_str(), command.c_str());
+  }
+  g_exit_code = kInterruptedExitCode;
+}
+
+/// --resume DIR continues the run in DIR; --out, if given too, must name the same folder.
+fs::path resume_folder(const std::string& resume, const std::string& out) {
+  if (!out.empty() && fs::path(out).lexically_normal() != fs::path(resume).lexically_normal())
+    throw InputError("--out " + out + " and --resume " + resume + ": a resumed run writes into the folder it continues; "
+                     "give only --resume");
+  return resume;
+}
 
 /// Adds --plugin (repeatable) to a command; returns where the paths go.
 std::shared_ptr<std::vector<std::string>> add_plugin_option(CLI::App* cmd) {
@@ -107,7 +151,15 @@ void add_eval(CLI::App& app) {
   cmd->add_option("--repeats", cfg->repeats, "episodes per route (seeds K, K+1, ...)");
   cmd->add_option("--seed", *seed, "first seed K");
   cmd->add_option("--jobs", cfg->jobs, "episodes in parallel");
-  cmd->add_option("--out", *out, "output folder for episodes.jsonl and summary.json");
+  cmd->add_option("--out", *out, "output folder for run.json, episodes.jsonl and summary.json");
+  auto resume = std::make_shared<std::string>();
+  auto shard = std::make_shared<std::string>();
+  cmd->add_option("--resume", *resume,
+                  "continue the interrupted run in DIR, skipping its recorded episodes (same settings; --out may be "
+                  "left out)");
+  cmd->add_option("--shard", *shard,
+                  "run only shard i of N (i/N): episode k belongs to shard k mod N; combine the shards with "
+                  "`offroad merge`");
   auto videos = std::make_shared<std::string>();
   auto videos_of = std::make_shared<std::string>("all");
   auto style = add_video_style_options(cmd);
@@ -119,17 +171,30 @@ void add_eval(CLI::App& app) {
     cfg->controller_config = parse_config(*config_text);
     cfg->seed = *seed;
     cfg->out_dir = *out;
+    if (!resume->empty()) {
+      cfg->out_dir = resume_folder(*resume, *out);
+      cfg->resume = true;
+    }
+    if (!shard->empty()) cfg->shard = parse_shard(*shard);
     // video options are bad input too: checked before the evaluation runs
     const VideoSelection selection = video_selection_from_name(*videos_of);
     if (!videos->empty()) check_video_style(*style);
+    install_interrupt_handlers();
+    cfg->stop = &process_stop_request();
     const EvalResult result = run_evaluation(*cfg, default_registry());
+    if (result.secondary_rank) return;
+    if (result.partial) {
+      report_interrupted(static_cast<int>(result.records.size()), result.episodes_expected, cfg->out_dir);
+      return;
+    }
     std::printf("%s on %s: %d episodes\n", cfg->controller.c_str(), result.summary["suite"].get<std::string>().c_str(),
                 result.metrics.episodes);
     std::printf("%s", format_metrics_table({{cfg->controller, result.metrics}}).c_str());
     std::printf("outcomes:");
     for (const auto& [k, v] : result.metrics.outcomes) std::printf(" %s=%d", k.c_str(), v);
     std::printf("\n");
-    if (!out->empty()) std::printf("wrote %s/episodes.jsonl and %s/summary.json\n", out->c_str(), out->c_str());
+    if (!cfg->out_dir.empty())
+      std::printf("wrote %s/episodes.jsonl and %s/summary.json\n", cfg->out_dir.c_str(), cfg->out_dir.c_str());
     if (!videos->empty()) {
       const auto files = render_evaluation_videos(*cfg, result, *videos, selection, *style, default_registry());
       std::printf("wrote %zu video(s) and %s/videos.json\n", files.size(), videos->c_str());
@@ -149,14 +214,60 @@ void add_table(CLI::App& app) {
   cmd->add_option("--jobs", cfg->jobs, "episodes in parallel");
   cmd->add_option("--out", cfg->out_dir, "output folder (default results/)");
   cmd->add_option("--name", cfg->name, "base name of the table files (default: table, or the row set, e.g. model_based)");
+  auto resume = std::make_shared<std::string>();
+  auto shard = std::make_shared<std::string>();
+  auto* out = cmd->get_option("--out");
+  cmd->add_option("--resume", *resume, "continue the interrupted table in DIR (same settings; --out may be left out)");
+  cmd->add_option("--shard", *shard,
+                  "run only shard i of N (i/N) of the table's episodes (rows x suites x routes x repeats); combine "
+                  "the shards with `offroad merge`");
   auto plugins = add_plugin_option(cmd);
   cmd->callback([=] {
     load_plugins(*plugins);
     cfg->seed = *seed;
+    if (!resume->empty()) {
+      cfg->out_dir = resume_folder(*resume, out->count() ? cfg->out_dir.string() : "");
+      cfg->resume = true;
+    }
+    if (!shard->empty()) cfg->shard = parse_shard(*shard);
+    install_interrupt_handlers();
+    cfg->stop = &process_stop_request();
     const TableResult result = run_table(*cfg, default_registry());
+    if (result.secondary_rank) return;
+    if (result.partial) {
+      report_interrupted(result.episodes_done, result.episodes_expected, cfg->out_dir);
+      return;
+    }
     std::printf("%s", result.markdown.c_str());
     std::printf("wrote %s\n", result.files_written.c_str());
     if (result.failed_rows > 0) g_exit_code = 1;
+  });
+}
+
+void add_merge(CLI::App& app) {
+  auto* cmd = app.add_subcommand("merge", "Combine the output folders of a run's shards (--shard i/N) into one");
+  auto out = std::make_shared<std::string>();
+  auto dirs = std::make_shared<std::vector<std::string>>();
+  cmd->add_option("OUT", *out, "output folder of the merged run")->required();
+  cmd->add_option("DIR", *dirs, "the shards' output folders (an eval's --out, or a table's --out)")->required();
+  cmd->callback([=] {
+    std::vector<fs::path> folders(dirs->begin(), dirs->end());
+    std::error_code ec;
+    if (fs::exists(folders[0] / "table_run.json", ec)) {
+      const TableResult result = merge_tables(*out, folders);
+      std::printf("%s", result.markdown.c_str());
+      std::printf("merged %zu shard(s), %d episodes; wrote %s\n", folders.size(), result.episodes_done,
+                  result.files_written.c_str());
+      if (result.failed_rows > 0) g_exit_code = 1;
+      return;
+    }
+    if (!fs::exists(folders[0] / "run.json", ec))
+      throw InputError("merge: " + folders[0].string() + " has neither run.json (offroad eval --out) nor table_run.json "
+                       "(offroad table --out)");
+    const EvalResult result = merge_evaluations(*out, folders);
+    std::printf("%s", format_metrics_table({{result.summary["controller"].get<std::string>(), result.metrics}}).c_str());
+    std::printf("merged %zu shard(s), %d episodes; wrote %s/episodes.jsonl and %s/summary.json\n", folders.size(),
+                result.metrics.episodes, out->c_str(), out->c_str());
   });
 }
 
@@ -257,6 +368,7 @@ void add_commands(CLI::App& app) {
   add_list(app);
   add_eval(app);
   add_table(app);
+  add_merge(app);
   add_render(app);
   add_terrain(app);
   add_scenarios(app);
@@ -264,5 +376,7 @@ void add_commands(CLI::App& app) {
 }
 
 int exit_code() { return g_exit_code; }
+
+void remember_arguments(int argc, char** argv) { g_arguments.assign(argv, argv + argc); }
 
 }  // namespace offroad::cli

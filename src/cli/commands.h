@@ -8,5 +8,7 @@ namespace offroad::cli {
 void add_commands(CLI::App& app);
 /// The exit code the command that ran asked for (0 unless it reported failures).
 int exit_code();
+/// Keeps argv, so that an interrupted run can print the command that resumes it.
+void remember_arguments(int argc, char** argv);
 
 }  // namespace offroad::cli

@@ -1,4 +1,4 @@
-// The `offroad` command line: list, eval, table, render, terrain, scenarios, train.
+// The `offroad` command line: list, eval, table, merge, render, terrain, scenarios, train.
 //
 // Every command validates its input first; bad input prints one line "offroad: error: ..." and exits 2.
 #include <cstdio>
@@ -14,6 +14,7 @@
 
 int main(int argc, char** argv) {
   offroad::set_command_line(argc, argv);
+  offroad::cli::remember_arguments(argc, argv);
   // llvmpipe would otherwise start rendering threads for every context; the harness already runs
   // one episode per thread (docs/rendering.md). A user's own setting wins.
   setenv("LP_NUM_THREADS", "0", 0);

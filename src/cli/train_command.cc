@@ -9,16 +9,16 @@
 namespace offroad::cli {
 
 void add_train_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("train", "Train a learned controller (teacher, tadpo or ppo) into baselines/");
+  auto* cmd = app.add_subcommand("train", "Train a learned controller (teacher, tadpo, ppo, ppo+bc, bc, dagger, iql, sac or sac+teacher) into baselines/");
   auto options = std::make_shared<learning::TrainOptions>();
   auto seed = std::make_shared<unsigned long long>(0);
   auto out = std::make_shared<std::string>();
   auto teacher = std::make_shared<std::string>();
-  cmd->add_option("method", options->method, "teacher, tadpo or ppo")->required();
+  cmd->add_option("method", options->method, "teacher, tadpo, ppo, ppo+bc, bc, dagger, iql, sac or sac+teacher")->required();
   cmd->add_option("--profile", options->profile, "quick (seconds, for CI) or full (the benchmark's run)");
   cmd->add_option("--seed", *seed, "training seed S");
   cmd->add_option("--out", *out, "output folder (default baselines/<method>/seed<S>/)");
-  cmd->add_option("--teacher", *teacher, "tadpo: teacher checkpoint (default baselines/teacher/seed<S>/policy.ckpt)");
+  cmd->add_option("--teacher", *teacher, "tadpo, ppo+bc, bc, dagger, iql, sac+teacher: teacher checkpoint (default baselines/teacher/seed<S>/policy.ckpt)");
   cmd->callback([=] {
     options->seed = *seed;
     options->out = *out;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 
 #include "core/json_reader.h"
 #include "core/random.h"
@@ -13,11 +14,19 @@ namespace offroad {
 
 namespace {
 constexpr double kRadToDeg = 180.0 / M_PI;
+
+// CPU seconds consumed by the calling thread: what one core spent, whatever else the machine runs
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
+}  // namespace
 
 nlohmann::json EpisodeRecord::deterministic_json() const {
   nlohmann::json j = to_json(*this);
   j.erase("time_per_decision_ms");
+  j.erase("wall_per_decision_ms");
   j.erase("wall_time_s");
   return j;
 }
@@ -40,6 +49,7 @@ nlohmann::json to_json(const EpisodeRecord& r) {
           {"mean_speed", r.mean_speed},
           {"decisions", r.decisions},
           {"time_per_decision_ms", r.time_per_decision_ms},
+          {"wall_per_decision_ms", r.wall_per_decision_ms},
           {"wall_time_s", r.wall_time_s},
           {"collisions", r.collisions},
           {"max_abs_roll_deg", r.max_abs_roll_deg},
@@ -68,6 +78,7 @@ EpisodeRecord record_from_json(const nlohmann::json& j, const std::string& where
   r.mean_speed = f["mean_speed"].number(0.0);
   r.decisions = static_cast<int>(f["decisions"].integer(0, 1 << 30));
   r.time_per_decision_ms = f["time_per_decision_ms"].number(0.0);
+  r.wall_per_decision_ms = f.find("wall_per_decision_ms") ? f["wall_per_decision_ms"].number(0.0) : 0.0;
   r.wall_time_s = f["wall_time_s"].number(0.0);
   r.collisions = static_cast<int>(f["collisions"].integer(0, 1 << 30));
   r.max_abs_roll_deg = f["max_abs_roll_deg"].number(0.0, 360.0);
@@ -124,7 +135,7 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
   context.control_dt = options.world.control_dt;
   context.seed = derive_seed(seed, {hash_name(route.id.c_str()), hash_name("controller")});
 
-  double decision_seconds = 0.0;
+  double decision_seconds = 0.0, decision_cpu_seconds = 0.0;
   Outcome outcome = Outcome::none;
   std::string detail;
   // One call into the controller: a throw of any type (plugins are foreign code) ends the episode
@@ -147,6 +158,7 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
   ObservationBuilder builder(spec);
   double next_trace_time = 0.0;
   while (outcome == Outcome::none) {
+    if (options.abandon && options.abandon->load(std::memory_order_relaxed)) throw EpisodeAbandoned();
     const VehicleState state = world.state();
     if (state.time >= next_trace_time) {
       record.trajectory.push_back(state.pose.position());
@@ -155,7 +167,9 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
     const Observation observation = builder.build(world);
     Action action;
     const auto t0 = Clock::now();
+    const double cpu0 = thread_cpu_seconds();
     contained("act", [&] { action = controller.act(observation); });
+    decision_cpu_seconds += thread_cpu_seconds() - cpu0;
     const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     decision_seconds += seconds;
     ++record.decisions;
@@ -187,7 +201,8 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
   record.distance_m = world.distance_driven();
   record.duration_s = world.time();
   record.mean_speed = record.duration_s > 0 ? record.distance_m / record.duration_s : 0.0;
-  record.time_per_decision_ms = record.decisions > 0 ? 1e3 * decision_seconds / record.decisions : 0.0;
+  record.time_per_decision_ms = record.decisions > 0 ? 1e3 * decision_cpu_seconds / record.decisions : 0.0;
+  record.wall_per_decision_ms = record.decisions > 0 ? 1e3 * decision_seconds / record.decisions : 0.0;
   record.collisions = world.collisions();
   record.max_abs_roll_deg = world.max_abs_roll() * kRadToDeg;
   record.max_abs_pitch_deg = world.max_abs_pitch() * kRadToDeg;

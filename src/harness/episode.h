@@ -1,8 +1,10 @@
 // One episode: a controller drives a route in a World until an outcome; the result is a flat record.
 #pragma once
 
+#include <atomic>
 #include <functional>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -29,7 +31,11 @@ struct EpisodeRecord {
   double duration_s = 0.0;         ///< simulated time
   double mean_speed = 0.0;         ///< distance_m / duration_s
   int decisions = 0;               ///< controller act() calls
-  double time_per_decision_ms = 0.0;  ///< mean wall-clock per act() (timing field)
+  /// Mean CPU time of the thread calling act(), per decision (timing field): the paper's "ti on one
+  /// core", robust to a shared machine's load. Work a controller hands to other threads is not in it
+  /// (the bundled controllers run single-threaded under the harness); see wall_per_decision_ms.
+  double time_per_decision_ms = 0.0;
+  double wall_per_decision_ms = 0.0;  ///< mean wall-clock per act() (timing field)
   double wall_time_s = 0.0;        ///< whole episode wall-clock (timing field)
   int collisions = 0;
   double max_abs_roll_deg = 0.0;
@@ -49,6 +55,14 @@ struct EpisodeOptions {
   /// Per-decision wall-clock limit in seconds (0: none). Exceeding it ends the episode as
   /// controller_timeout.
   double decision_time_limit_s = 0.0;
+  /// When it becomes true (a second Ctrl-C), the episode stops at its next control step and
+  /// run_episode throws EpisodeAbandoned: an unfinished episode has no record.
+  const std::atomic<bool>* abandon = nullptr;
+};
+
+/// Thrown by run_episode when EpisodeOptions::abandon was set.
+struct EpisodeAbandoned : std::runtime_error {
+  EpisodeAbandoned() : std::runtime_error("episode abandoned") {}
 };
 
 /// Called after every control step (for videos and live displays).

@@ -6,11 +6,16 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
+#include "core/json_reader.h"
 #include "core/paths.h"
+#include "core/random.h"
 #include "core/thread_pool.h"
+#include "harness/mpi_shard.h"
 #include "harness/run_info.h"
 #include "offroad/error.h"
 #include "scenario/suite.h"
@@ -20,47 +25,215 @@ namespace offroad {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// One entry of a run's deterministic episode list: route-major, then repeats.
+struct Job {
+  int route_index;
+  std::string route_id;
+  uint64_t seed;
+};
+
+std::vector<Job> episode_list(const std::vector<std::string>& route_ids, int repeats, uint64_t seed) {
+  std::vector<Job> jobs;
+  for (size_t r = 0; r < route_ids.size(); ++r)
+    for (int k = 0; k < repeats; ++k) jobs.push_back({static_cast<int>(r), route_ids[r], seed + static_cast<uint64_t>(k)});
+  return jobs;
+}
+
+std::string hex64(uint64_t value) {
+  char text[17];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(value));
+  return text;
+}
+
+std::string episode_name(const Job& job) { return job.route_id + " seed " + std::to_string(job.seed); }
+
+// Everything that decides an episode's outcome; two runs with equal options produce equal records.
+nlohmann::json episode_options_json(const EpisodeOptions& options) {
+  const WorldOptions& w = options.world;
+  std::string vehicle = "models/vehicle.xml";
+  if (!w.vehicle_mjcf.empty()) vehicle = "custom MJCF, FNV-1a " + hex64(hash_name(w.vehicle_mjcf.c_str()));
+  return {{"control_dt", w.control_dt},
+          {"physics_dt", w.physics_dt},
+          {"stuck_time_s", w.stuck_time_s},
+          {"stuck_progress_m", w.stuck_progress_m},
+          {"rollover_angle", w.rollover_angle},
+          {"damage_speed", w.damage_speed},
+          {"visual_hfield_stride", w.visual_hfield_stride},
+          {"vehicle", vehicle},
+          {"decision_time_limit_s", options.decision_time_limit_s}};
+}
+
+nlohmann::json make_summary(const nlohmann::json& identity, const std::vector<EpisodeRecord>& records,
+                            size_t episodes_expected, int jobs, const Metrics& metrics) {
+  nlohmann::json s = {{"controller", identity["controller"]},
+                      {"controller_config", identity["controller_config"]},
+                      {"suite", identity["suite"]},
+                      {"category", identity["category"]},
+                      {"routes", identity["routes"]},
+                      {"repeats", identity["repeats"]},
+                      {"seed", identity["seed"]}};
+  if (identity.contains("shard")) s["shard"] = identity["shard"];
+  s["jobs"] = jobs;
+  s["partial"] = records.size() < episodes_expected;
+  s["episodes_done"] = records.size();
+  s["episodes_expected"] = episodes_expected;
+  s["metrics"] = to_json(metrics);
+  s["run"] = run_info();
+  return s;
+}
+
+// The episode list recorded in a run.json, read through the one JSON reader.
+std::vector<Job> recorded_episode_list(const JsonField& identity) {
+  std::vector<std::string> route_ids;
+  const JsonField ids = identity["route_ids"];
+  for (size_t i = 0; i < ids.size(); ++i) route_ids.push_back(ids.at(i).string());
+  const int repeats = static_cast<int>(identity["repeats"].integer(1, 1 << 20));
+  return episode_list(route_ids, repeats, identity["seed"].unsigned_integer());
+}
+
+using EpisodeKey = std::pair<int, uint64_t>;
+
+std::map<EpisodeKey, size_t> index_episodes(const std::vector<Job>& jobs) {
+  std::map<EpisodeKey, size_t> index;
+  for (size_t j = 0; j < jobs.size(); ++j) index[{jobs[j].route_index, jobs[j].seed}] = j;
+  return index;
+}
+
+// The job a recorded episode is, by identity (route index and seed, then route id and controller).
+size_t match_record(const EpisodeRecord& record, const std::vector<Job>& jobs, const std::map<EpisodeKey, size_t>& index,
+                    const std::string& controller, const std::string& where) {
+  const auto it = index.find({record.route_index, record.seed});
+  if (it == index.end())
+    throw InputError(where + ": episode " + record.route + " (route_index " + std::to_string(record.route_index) +
+                     ") seed " + std::to_string(record.seed) + " is not part of this run");
+  const Job& job = jobs[it->second];
+  if (record.route != job.route_id)
+    throw InputError(where + ": route_index " + std::to_string(record.route_index) + " is route \"" + job.route_id +
+                     "\" in this run, the record says \"" + record.route + "\"");
+  if (record.controller != controller)
+    throw InputError(where + ": controller \"" + record.controller + "\", this run's is \"" + controller + "\"");
+  return it->second;
+}
+
+}  // namespace
+
 EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& registry) {
   // validate everything up front: nothing runs and no file is touched on bad input
   if (config.repeats < 1) throw InputError("--repeats must be >= 1 (got " + std::to_string(config.repeats) + ")");
   if (config.jobs < 1) throw InputError("--jobs must be >= 1 (got " + std::to_string(config.jobs) + ")");
   if (config.routes == 0 || config.routes < -1)
     throw InputError("--routes must be >= 1 (got " + std::to_string(config.routes) + ")");
-  registry.create(config.controller, config.controller_config);  // throws on unknown name / bad config
+  if (config.shard.count < 1 || config.shard.index < 0 || config.shard.index >= config.shard.count)
+    throw InputError("--shard " + config.shard.name() + ": expected i/N with 0 <= i < N");
+  if (config.resume && config.out_dir.empty()) throw InputError("--resume needs the output folder of the run to continue");
+  const auto probe_controller = registry.create(config.controller, config.controller_config);  // throws on bad name/config
   const Suite suite = load_suite(config.suite);
   const int n_routes = config.routes < 0 ? static_cast<int>(suite.routes.size()) : config.routes;
   if (n_routes > static_cast<int>(suite.routes.size()))
     throw InputError("--routes " + std::to_string(n_routes) + ": suite \"" + suite.name + "\" has only " +
                      std::to_string(suite.routes.size()) + " routes");
+  const ProcessGroup group = process_group();
+  if (group.size > 1 && !config.shard.whole())
+    throw InputError("--shard " + config.shard.name() + " cannot be combined with mpirun: under MPI each rank is a shard");
+  // under MPI each rank runs the shard of its rank; the files describe the whole run
+  const Shard shard = group.size > 1 ? Shard{group.rank, group.size} : config.shard;
+  const bool writes_files = !config.out_dir.empty() && group.rank == 0;
 
-  ThreadPool pool(config.jobs);
-  std::vector<std::shared_ptr<const Terrain>> terrains(n_routes);
-  pool.parallel_for(n_routes, [&](size_t i, int) {
-    terrains[i] = std::make_shared<const Terrain>(generate_terrain(suite.routes[i].terrain));
-  });
-  // a vehicle model that does not compile is bad input, reported before anything runs
-  { World probe(suite.routes[0], terrains[0], config.episode.world); }
+  std::vector<std::string> route_ids;
+  for (int r = 0; r < n_routes; ++r) route_ids.push_back(suite.routes[r].id);
+  const std::vector<Job> jobs = episode_list(route_ids, config.repeats, config.seed);
+  const std::string controller_name = probe_controller->name();
+  nlohmann::json identity = {{"kind", "eval"},
+                             {"controller", config.controller},
+                             {"controller_config", probe_controller->parameters().values()},
+                             {"suite", suite.name},
+                             {"category", suite.category},
+                             {"routes", n_routes},
+                             {"route_ids", route_ids},
+                             {"suite_fnv1a", hex64(hash_name(suite_to_json(suite).c_str()))},
+                             {"repeats", config.repeats},
+                             {"seed", config.seed},
+                             {"episode", episode_options_json(config.episode)}};
+  if (!config.shard.whole())
+    identity["shard"] = {{"index", config.shard.index},
+                         {"count", config.shard.count},
+                         {"first_episode_index", config.first_episode_index}};
+  auto owned = [&](size_t j) { return shard.contains(config.first_episode_index + j); };
 
-  std::ofstream episodes_file;
-  if (!config.out_dir.empty()) {
-    fs::create_directories(config.out_dir);
-    episodes_file.open(config.out_dir / "episodes.jsonl", std::ios::trunc);
-    if (!episodes_file) throw InputError((config.out_dir / "episodes.jsonl").string() + ": cannot write");
+  // what an interrupted run already recorded
+  const fs::path run_file = config.out_dir / "run.json";
+  const fs::path episodes_path = config.out_dir / "episodes.jsonl";
+  std::vector<std::optional<EpisodeRecord>> slots(jobs.size());
+  if (config.resume) {
+    std::error_code ec;
+    if (!fs::exists(run_file, ec))
+      throw InputError("--resume " + config.out_dir.string() + ": no run.json there, so nothing to resume (not an "
+                       "`offroad eval --out` folder, or one written before resume existed)");
+    check_same_run(JsonDocument::load(run_file).json(), identity, run_file.string());
+    const EpisodeLog log = read_episode_log(episodes_path);
+    const auto index = index_episodes(jobs);
+    std::vector<int> line_of(jobs.size(), 0);
+    for (size_t i = 0; i < log.records.size(); ++i) {
+      const std::string where = episodes_path.string() + ":" + std::to_string(log.lines[i]);
+      const size_t j = match_record(log.records[i], jobs, index, controller_name, where);
+      if (!owned(j)) {
+        // an MPI run's file holds every rank's episodes; each rank keeps its own
+        if (group.size > 1) continue;
+        throw InputError(where + ": episode " + episode_name(jobs[j]) + " is not in shard " + shard.name());
+      }
+      if (slots[j])
+        throw InputError(where + ": episode " + episode_name(jobs[j]) + " is recorded twice (also on line " +
+                         std::to_string(line_of[j]) + ")");
+      slots[j] = log.records[i];
+      line_of[j] = log.lines[i];
+    }
+    // a kill in the middle of a write left a partial last line: drop it before appending after it
+    if (log.dropped_partial_line && writes_files) write_file_atomic(episodes_path, log.complete_text);
   }
 
-  struct Job {
-    int route_index;
-    uint64_t seed;
-  };
-  std::vector<Job> jobs;
-  for (int r = 0; r < n_routes; ++r)
-    for (int k = 0; k < config.repeats; ++k) jobs.push_back({r, config.seed + static_cast<uint64_t>(k)});
+  std::vector<size_t> todo;
+  size_t expected = 0;
+  for (size_t j = 0; j < jobs.size(); ++j) {
+    if (!owned(j)) continue;
+    ++expected;
+    if (!slots[j]) todo.push_back(j);
+  }
+  const size_t already = expected - todo.size();
 
-  std::vector<EpisodeRecord> records(jobs.size());
+  ThreadPool pool(config.jobs);
+  std::vector<int> needed_routes;
+  for (size_t j : todo)
+    if (needed_routes.empty() || needed_routes.back() != jobs[j].route_index) needed_routes.push_back(jobs[j].route_index);
+  std::vector<std::shared_ptr<const Terrain>> terrains(n_routes);
+  pool.parallel_for(needed_routes.size(), [&](size_t i, int) {
+    const int r = needed_routes[i];
+    terrains[r] = std::make_shared<const Terrain>(generate_terrain(suite.routes[r].terrain));
+  });
+  // a vehicle model that does not compile is bad input, reported before anything runs
+  if (!needed_routes.empty()) World probe(suite.routes[needed_routes[0]], terrains[needed_routes[0]], config.episode.world);
+
+  std::ofstream episodes_file;
+  if (writes_files) {
+    fs::create_directories(config.out_dir);
+    if (!config.resume) {
+      nlohmann::json recorded = identity;
+      recorded["run"] = run_info();
+      write_file_atomic(run_file, recorded.dump(2) + "\n");
+    }
+    episodes_file.open(episodes_path, config.resume ? std::ios::app : std::ios::trunc);
+    if (!episodes_file) throw InputError(episodes_path.string() + ": cannot write");
+  }
+
+  EpisodeOptions episode_options = config.episode;
+  if (config.stop) episode_options.abandon = &config.stop->abandon;
   std::mutex mutex;
   size_t finished = 0;
   const auto start = std::chrono::steady_clock::now();
-  pool.parallel_for(jobs.size(), [&](size_t j, int) {
+  pool.parallel_for(todo.size(), [&](size_t t, int) {
+    if (config.stop && config.stop->stop.load()) return;
+    const size_t j = todo[t];
     const Job& job = jobs[j];
     const Route& route = suite.routes[job.route_index];
     EpisodeRecord record;
@@ -69,7 +242,7 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
       record = EpisodeRecord{};
       record.route = route.id;
       record.category = route.category;
-      record.controller = config.controller;
+      record.controller = controller_name;
       record.seed = job.seed;
       record.route_length_m = route.length();
       record.outcome = Outcome::sim_unstable;
@@ -77,7 +250,9 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
     };
     try {
       auto controller = registry.create(config.controller, config.controller_config);
-      record = run_episode(route, terrains[job.route_index], *controller, job.seed, config.episode);
+      record = run_episode(route, terrains[job.route_index], *controller, job.seed, episode_options);
+    } catch (const EpisodeAbandoned&) {
+      return;  // a second interrupt: not recorded, a resume runs it again
     } catch (const std::exception& e) {
       world_failed(e.what());
     } catch (...) {
@@ -93,33 +268,114 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
     ++finished;
     if (config.progress) {
       const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      const double eta = elapsed / finished * (jobs.size() - finished);
-      std::fprintf(stderr, "[%zu/%zu] %s %s seed %llu: %s (completion %.2f, %.1f m/s)  eta %.0fs\n", finished,
-                   jobs.size(), config.controller.c_str(), route.id.c_str(),
-                   static_cast<unsigned long long>(job.seed), outcome_name(record.outcome), record.completion,
-                   record.mean_speed, eta);
+      const double eta = elapsed / finished * (todo.size() - finished);
+      std::fprintf(stderr, "[%zu/%zu] %s %s seed %llu: %s (completion %.2f, %.1f m/s)  eta %.0fs\n", already + finished,
+                   expected, config.controller.c_str(), route.id.c_str(), static_cast<unsigned long long>(job.seed),
+                   outcome_name(record.outcome), record.completion, record.mean_speed, eta);
     }
     if (config.on_episode) config.on_episode(record);
-    records[j] = std::move(record);
+    slots[j] = std::move(record);
   });
+  if (episodes_file.is_open()) episodes_file.close();
 
   EvalResult result;
-  result.records = std::move(records);
-  std::sort(result.records.begin(), result.records.end(), [](const EpisodeRecord& a, const EpisodeRecord& b) {
-    return std::tie(a.route_index, a.seed) < std::tie(b.route_index, b.seed);
-  });
+  if (group.size > 1) {
+    std::vector<std::string> mine;
+    for (size_t j = 0; j < jobs.size(); ++j)
+      if (slots[j]) mine.push_back(to_json(*slots[j]).dump());
+    const std::vector<std::string> all = gather_lines_at_root(mine);
+    if (group.rank != 0) {
+      result.secondary_rank = true;
+    } else {
+      const auto index = index_episodes(jobs);
+      for (size_t i = 0; i < all.size(); ++i) {
+        const std::string where = "record " + std::to_string(i) + " gathered from the MPI ranks";
+        const EpisodeRecord record = record_from_json(JsonDocument::parse(all[i], where).json(), where);
+        slots[match_record(record, jobs, index, controller_name, where)] = record;
+      }
+      expected = jobs.size();
+    }
+  }
+  for (auto& slot : slots)
+    if (slot) result.records.push_back(std::move(*slot));
+  result.episodes_expected = static_cast<int>(expected);
+  result.partial = result.records.size() < expected;
   result.metrics = compute_metrics(result.records);
-  result.summary = {{"controller", config.controller},
-                    {"controller_config", registry.create(config.controller, config.controller_config)->parameters().values()},
-                    {"suite", suite.name},
-                    {"category", suite.category},
-                    {"routes", n_routes},
-                    {"repeats", config.repeats},
-                    {"seed", config.seed},
-                    {"jobs", config.jobs},
-                    {"metrics", to_json(result.metrics)},
-                    {"run", run_info()}};
-  if (!config.out_dir.empty()) write_file_atomic(config.out_dir / "summary.json", result.summary.dump(2) + "\n");
+  result.summary = make_summary(identity, result.records, expected, config.jobs, result.metrics);
+  if (writes_files) {
+    // the final file is in episode-list order whatever order the episodes finished in
+    write_episode_log(episodes_path, result.records);
+    write_file_atomic(config.out_dir / "summary.json", result.summary.dump(2) + "\n");
+  }
+  return result;
+}
+
+EvalResult merge_evaluations(const fs::path& out, const std::vector<fs::path>& shard_dirs) {
+  if (shard_dirs.empty()) throw InputError("merge: give the output folders of the shards to merge");
+  std::vector<nlohmann::json> identities;
+  for (const auto& dir : shard_dirs) {
+    nlohmann::json identity = JsonDocument::load(dir / "run.json").json();
+    if (!identity.is_object() || identity.value("kind", "") != "eval")
+      throw InputError((dir / "run.json").string() + ": not the run.json of an `offroad eval` folder");
+    identity.erase("shard");
+    identities.push_back(std::move(identity));
+  }
+  nlohmann::json identity = identities[0];
+  identity.erase("run");
+  for (size_t i = 1; i < identities.size(); ++i) {
+    nlohmann::json other = identities[i];
+    other.erase("run");
+    const std::string field = first_difference(other, identity);
+    if (!field.empty())
+      throw InputError((shard_dirs[i] / "run.json").string() + ": not the same run as " + shard_dirs[0].string() +
+                       " (they differ in " + (field == "." ? std::string("everything") : field) + ")");
+  }
+  const std::vector<Job> jobs = recorded_episode_list(JsonField(identity, (shard_dirs[0] / "run.json").string(), ""));
+  const auto index = index_episodes(jobs);
+  // records carry the controller instance's name(), which run.json does not: every record must agree
+  std::string controller;
+  std::vector<std::optional<EpisodeRecord>> slots(jobs.size());
+  std::vector<std::string> recorded_at(jobs.size());
+  int jobs_total = 0;
+  for (const auto& dir : shard_dirs) {
+    const fs::path file = dir / "episodes.jsonl";
+    const EpisodeLog log = read_episode_log(file);
+    for (size_t i = 0; i < log.records.size(); ++i) {
+      const std::string where = file.string() + ":" + std::to_string(log.lines[i]);
+      if (controller.empty()) controller = log.records[i].controller;
+      const size_t j = match_record(log.records[i], jobs, index, controller, where);
+      if (slots[j])
+        throw InputError("merge: episode " + episode_name(jobs[j]) + " is recorded twice, at " + recorded_at[j] +
+                         " and at " + where);
+      slots[j] = log.records[i];
+      recorded_at[j] = where;
+    }
+    const fs::path summary_file = dir / "summary.json";
+    std::error_code ec;
+    if (fs::exists(summary_file, ec))
+      jobs_total += static_cast<int>(JsonDocument::load(summary_file).root().integer_or("jobs", 0, 0, 1 << 20));
+  }
+  std::vector<std::string> missing;
+  for (size_t j = 0; j < jobs.size(); ++j)
+    if (!slots[j]) missing.push_back(episode_name(jobs[j]));
+  if (!missing.empty()) {
+    std::string names;
+    for (size_t i = 0; i < std::min<size_t>(missing.size(), 5); ++i) names += (i ? ", " : "") + missing[i];
+    if (missing.size() > 5) names += ", ...";
+    throw InputError("merge: " + std::to_string(missing.size()) + " of " + std::to_string(jobs.size()) +
+                     " episodes are missing (" + names + "); give every shard's folder, and resume interrupted "
+                     "shards with --resume first");
+  }
+  EvalResult result;
+  for (auto& slot : slots) result.records.push_back(std::move(*slot));
+  result.episodes_expected = static_cast<int>(jobs.size());
+  result.metrics = compute_metrics(result.records);
+  result.summary = make_summary(identity, result.records, jobs.size(), std::max(jobs_total, 1), result.metrics);
+  nlohmann::json recorded = identity;
+  recorded["run"] = run_info();
+  write_file_atomic(out / "run.json", recorded.dump(2) + "\n");
+  write_episode_log(out / "episodes.jsonl", result.records);
+  write_file_atomic(out / "summary.json", result.summary.dump(2) + "\n");
   return result;
 }
 

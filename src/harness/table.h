@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "harness/run_files.h"
+#include "harness/stop_request.h"
 #include "offroad/registry.h"
 
 namespace offroad {
@@ -42,6 +44,14 @@ struct TableConfig {
   /// Base name of the files; empty: "table" for all rows, the row set's name ("model_based") for a
   /// set, "table_custom" for a list of rows.
   std::string name;
+  /// Continue the table already in out_dir (its table_run.json must match this config); finished
+  /// episodes of every row's runs are kept.
+  bool resume = false;
+  /// Run only this shard of the table's episode list (all rows x suites x routes x repeats, in
+  /// that order; episode k: shard k mod N). Merge the shards' folders with merge_tables.
+  Shard shard;
+  /// Polled between and during episodes; nullptr: run to the end.
+  StopRequest* stop = nullptr;
 };
 
 struct TableResult {
@@ -49,10 +59,19 @@ struct TableResult {
   nlohmann::json json;
   std::string files_written;
   int failed_rows = 0;
+  bool partial = false;  ///< stopped early; no table file was written
+  int episodes_done = 0;
+  int episodes_expected = 0;
+  bool secondary_rank = false;  ///< an MPI rank other than 0: rank 0 wrote the files
 };
 
 /// Evaluates every selected row on every suite. A row that fails (unknown controller, an exception)
 /// is reported in the table and the other rows still run.
 TableResult run_table(const TableConfig& config, const ControllerRegistry& registry);
+
+/// Combines the output folders of a table's shards into `out` as one run: every row's runs
+/// (merge_evaluations) and the table files. Throws InputError naming the folder and field when the
+/// shards come from different tables, or the episodes that are missing or recorded twice.
+TableResult merge_tables(const std::filesystem::path& out, const std::vector<std::filesystem::path>& shard_dirs);
 
 }  // namespace offroad

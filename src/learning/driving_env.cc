@@ -54,8 +54,37 @@ ObservationLayout driving_layout(const DrivingEnvConfig& c) {
   return layout;
 }
 
+WorldPool::Lease WorldPool::take(int route_index) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = worlds_.find(route_index);
+  if (it == worlds_.end() || it->second.empty()) return {};
+  Lease lease = std::move(it->second.back().lease);
+  it->second.pop_back();
+  --idle_;
+  return lease;
+}
+
+void WorldPool::give(int route_index, Lease lease) {
+  if (!lease.world) return;
+  std::unique_ptr<World> dropped;  // destroyed outside the lock
+  std::lock_guard<std::mutex> lock(mutex_);
+  worlds_[route_index].push_back({std::move(lease), ++clock_});
+  if (++idle_ <= max_idle_) return;
+  std::vector<Idle>* oldest = nullptr;
+  for (auto& [index, list] : worlds_)
+    if (!list.empty() && (!oldest || list.front().given < oldest->front().given)) oldest = &list;
+  dropped = std::move(oldest->front().lease.world);
+  oldest->erase(oldest->begin());
+  --idle_;
+}
+
+uint64_t WorldPool::next_serial() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return ++serials_;
+}
+
 DrivingEnv::DrivingEnv(std::shared_ptr<const std::vector<DrivingRoute>> routes, const DrivingEnvConfig& config,
-                       std::shared_ptr<PlanningGridCache> grids)
+                       std::shared_ptr<PlanningGridCache> grids, std::shared_ptr<WorldPool> worlds)
     : routes_(std::move(routes)),
       config_(config),
       layout_(driving_layout(config)),
@@ -63,6 +92,7 @@ DrivingEnv::DrivingEnv(std::shared_ptr<const std::vector<DrivingRoute>> routes, 
       student_(config.observation == DrivingObservationKind::student),
       observer_(config.inputs, teacher_, student_, std::move(grids)) {
   if (!routes_ || routes_->empty()) throw InputError("driving env: no routes");
+  pool_ = worlds ? std::move(worlds) : std::make_shared<WorldPool>();
   world_spec_ = observer_.spec();
   world_spec_.depth = false;
 }
@@ -72,37 +102,45 @@ DrivingEnv::~DrivingEnv() = default;
 EnvObservation DrivingEnv::reset(uint64_t seed) {
   Rng rng(seed);
   const int index = static_cast<int>(rng.below(routes_->size()));
-  if (index != route_index_ || !world_) {
-    const DrivingRoute& r = (*routes_)[index];
-    world_.reset();
-    world_ = std::make_unique<World>(r.route, r.terrain, config_.world);
+  if (index != route_index_ || !world_.world) {
+    if (world_.world) pool_->give(route_index_, std::move(world_));
+    world_ = pool_->take(index);
+    if (!world_.world) {
+      const DrivingRoute& r = (*routes_)[index];
+      world_.world = std::make_unique<World>(r.route, r.terrain, config_.world);
+      world_.serial = pool_->next_serial();
+    }
     route_index_ = index;
   }
-  world_->reset(seed);
+  World* world = world_.world.get();
+  world->reset(seed);
   EpisodeContext context;
-  context.route = &world_->route();
-  context.terrain = &world_->terrain();
-  context.vehicle = world_->vehicle_info();
+  context.route = &world->route();
+  context.terrain = &world->terrain();
+  context.vehicle = world->vehicle_info();
   context.control_dt = config_.world.control_dt;
   context.seed = derive_seed(seed, {hash_name("observer")});
   observer_.reset(context);
-  last_progress_ = world_->progress();
+  last_progress_ = world->progress();
   return observe();
 }
 
 Renderer& DrivingEnv::renderer() {
   const std::thread::id me = std::this_thread::get_id();
-  std::unique_ptr<Renderer>& renderer = renderers_[me];
-  if (!renderer || renderer_models_[me] != world_->model()) {
-    renderer = std::make_unique<Renderer>(world_->model(), config_.inputs.camera_size, config_.inputs.camera_size);
-    renderer_models_[me] = world_->model();
+  ThreadRenderer& slot = renderers_[me];
+  if (!slot.renderer || slot.world_serial != world_.serial) {
+    // cheap when this thread rendered the terrain before: the GL objects come from its cache
+    slot.renderer.reset();
+    slot.renderer =
+        std::make_unique<Renderer>(world_.world->model(), config_.inputs.camera_size, config_.inputs.camera_size);
+    slot.world_serial = world_.serial;
   }
-  return *renderer;
+  return *slot.renderer;
 }
 
 EnvObservation DrivingEnv::observe() {
-  Observation obs = world_->observe(world_spec_);
-  if (student_) obs.depth = renderer().depth(world_->data(), config_.inputs.camera_size, config_.inputs.camera_size);
+  Observation obs = world_.world->observe(world_spec_);
+  if (student_) obs.depth = renderer().depth(world_.world->data(), config_.inputs.camera_size, config_.inputs.camera_size);
   DrivingObserver::Assembled assembled = observer_.assemble(obs);
   EnvObservation out;
   if (config_.observation == DrivingObservationKind::teacher) {
@@ -117,16 +155,16 @@ EnvObservation DrivingEnv::observe() {
 }
 
 EnvStep DrivingEnv::step(const std::vector<float>& action) {
-  OFFROAD_CHECK(world_, "DrivingEnv::step before reset");
+  OFFROAD_CHECK(world_.world, "DrivingEnv::step before reset");
   OFFROAD_CHECK(action.size() == 2, "driving actions are (steer, throttle)");
   const DrivingRewardConfig& w = config_.reward;
-  const Action previous = world_->previous_action();
+  const Action previous = world_.world->previous_action();
   const Action a{std::clamp(double(action[0]), -1.0, 1.0), std::clamp(double(action[1]), -1.0, 1.0)};
-  const StepResult result = world_->step(a);
+  const StepResult result = world_.world->step(a);
 
   EnvStep out;
-  const double progress = world_->progress();
-  const double speed = world_->state().speed;
+  const double progress = world_.world->progress();
+  const double speed = world_.world->state().speed;
   const double ds = a.steer - previous.steer, dt = a.throttle - previous.throttle;
   out.reward = w.progress_coef * (progress - last_progress_) +
                w.speed_coef * std::clamp(speed, 0.0, w.target_speed) / w.target_speed -
@@ -156,8 +194,9 @@ EnvStep DrivingEnv::step(const std::vector<float>& action) {
 std::unique_ptr<ThreadedVecEnv> make_driving_envs(std::shared_ptr<const std::vector<DrivingRoute>> routes,
                                                   const DrivingEnvConfig& config, int num_envs, ThreadPool* pool) {
   auto grids = std::make_shared<PlanningGridCache>();
+  auto worlds = std::make_shared<WorldPool>();
   std::vector<std::unique_ptr<Env>> envs;
-  for (int i = 0; i < num_envs; ++i) envs.push_back(std::make_unique<DrivingEnv>(routes, config, grids));
+  for (int i = 0; i < num_envs; ++i) envs.push_back(std::make_unique<DrivingEnv>(routes, config, grids, worlds));
   return std::make_unique<ThreadedVecEnv>(std::move(envs), pool);
 }
 

@@ -13,6 +13,7 @@
 
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -70,22 +71,56 @@ struct DrivingEnvConfig {
 /// Sizes of the observations a config produces.
 ObservationLayout driving_layout(const DrivingEnvConfig& config);
 
-/// One vehicle on routes drawn (seeded) from a shared route list; one World at a time, rebuilt when
-/// the drawn route changes. The observations are DrivingObserver's (the same code the learned
-/// controllers run); the depth frames come from a Renderer per thread that steps the env, since a
-/// Renderer is bound to its thread.
+/// Built Worlds that no env is using, by route index, shared by envs on the same route list and
+/// WorldOptions: an env moving to another route hands its World back, and an env drawing a route
+/// takes a kept World (reset, it gives the same episode as a new one) instead of compiling the MJCF
+/// and settling the vehicle again. Thread-safe.
+class WorldPool {
+ public:
+  /// A World on a 257 x 257 terrain takes ~10 MB (mostly mjData's solver arena), so the default
+  /// keeps ~1.3 GB; the full training profile has ~100 routes.
+  explicit WorldPool(size_t max_idle = 128) : max_idle_(max_idle) {}
+  struct Lease {
+    std::unique_ptr<World> world;
+    uint64_t serial = 0;  ///< unique per World built (a new model may reuse a freed one's address)
+  };
+  /// A kept World of route `route_index`, or an empty lease.
+  Lease take(int route_index);
+  /// Keeps `lease` for later takers; drops the least recently given World beyond max_idle.
+  void give(int route_index, Lease lease);
+  /// A serial for a newly built World.
+  uint64_t next_serial();
+
+ private:
+  struct Idle {
+    Lease lease;
+    uint64_t given = 0;
+  };
+  std::mutex mutex_;
+  size_t max_idle_;
+  size_t idle_ = 0;
+  uint64_t clock_ = 0, serials_ = 0;
+  std::map<int, std::vector<Idle>> worlds_;
+};
+
+/// One vehicle on routes drawn (seeded) from a shared route list; its World comes from a WorldPool
+/// (built when the pool has none for the route). The observations are DrivingObserver's (the same
+/// code the learned controllers run); the depth frames come from a Renderer per thread that steps
+/// the env, since a Renderer is bound to its thread (its GL objects come from that thread's cache,
+/// so a terrain that thread rendered before costs no upload).
 class DrivingEnv : public Env {
  public:
-  /// `grids` (may be null) shares the planners' terrain grids between envs.
+  /// `grids` (may be null) shares the planners' terrain grids between envs; `worlds` (may be null:
+  /// the env keeps its own) shares built Worlds between envs with the same routes and config.world.
   DrivingEnv(std::shared_ptr<const std::vector<DrivingRoute>> routes, const DrivingEnvConfig& config,
-             std::shared_ptr<PlanningGridCache> grids = nullptr);
+             std::shared_ptr<PlanningGridCache> grids = nullptr, std::shared_ptr<WorldPool> worlds = nullptr);
   ~DrivingEnv() override;
   ObservationLayout layout() const override { return layout_; }
   int action_size() const override { return 2; }
   EnvObservation reset(uint64_t seed) override;
   EnvStep step(const std::vector<float>& action) override;
 
-  const World* world() const { return world_.get(); }
+  const World* world() const { return world_.world.get(); }
   int route_index() const { return route_index_; }
   const DrivingObserver& observer() const { return observer_; }
 
@@ -99,11 +134,15 @@ class DrivingEnv : public Env {
   bool teacher_, student_;
   DrivingObserver observer_;
   ObservationSpec world_spec_;  ///< what the World computes (the depth image is rendered here)
-  std::unique_ptr<World> world_;
+  std::shared_ptr<WorldPool> pool_;
+  WorldPool::Lease world_;  ///< the current episode's
   int route_index_ = -1;
   double last_progress_ = 0.0;
-  std::map<std::thread::id, std::unique_ptr<Renderer>> renderers_;
-  std::map<std::thread::id, const mjModel*> renderer_models_;
+  struct ThreadRenderer {
+    uint64_t world_serial = 0;
+    std::unique_ptr<Renderer> renderer;
+  };
+  std::map<std::thread::id, ThreadRenderer> renderers_;
 };
 
 /// num_envs DrivingEnvs on a ThreadedVecEnv over `pool` (which must outlive it).

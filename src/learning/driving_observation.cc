@@ -215,17 +215,39 @@ void DrivingObserver::update_sparse(const Observation& observation) {
   have_sparse_ = true;
 }
 
-std::vector<float> DrivingObserver::proprioception(const Observation& obs) const {
+std::vector<float> proprioception_features(const Observation& obs) {
   const VehicleState& s = obs.state;
   return {clampf(s.speed / 10.0, 5.0), clampf(s.lateral_speed / 5.0, 5.0), clampf(s.vertical_speed / 5.0, 5.0),
           clampf(s.yaw_rate, 5.0),     clampf(s.roll, 3.2),                 clampf(s.pitch, 3.2),
           float(obs.previous_action.steer), float(obs.previous_action.throttle)};
 }
 
+std::vector<float> teacher_features(const DrivingObservationConfig& config, const Observation& obs,
+                                    const std::vector<Vec2>& dense_points, Vec2 goal_world) {
+  std::vector<float> v = proprioception_features(obs);
+  v.reserve(teacher_observation_size(config));
+  OFFROAD_CHECK(static_cast<int>(dense_points.size()) == config.dense_points, "dense point count");
+  // body frame, scaled by the span they cover (Polyline::resample clamps at the end of the path)
+  const double scale = 1.0 / (config.dense_points * config.dense_spacing_m);
+  for (const Vec2& w : dense_points) {
+    const Vec2 local = obs.state.pose.to_local(w);
+    v.push_back(clampf(local.x * scale, 3.0));
+    v.push_back(clampf(local.y * scale, 3.0));
+  }
+  const Vec2 goal = obs.state.pose.to_local(goal_world);
+  const double distance = std::hypot(goal.x, goal.y);
+  v.push_back(float(distance > 1e-6 ? goal.x / distance : 1.0));
+  v.push_back(float(distance > 1e-6 ? goal.y / distance : 0.0));
+  v.push_back(clampf(distance / 100.0, 10.0));
+  if (static_cast<int>(obs.height_patch.heights.size()) != config.height_patch_size * config.height_patch_size)
+    throw std::logic_error("internal error: the observation has no height patch of the configured size");
+  for (float h : obs.height_patch.heights) v.push_back(clampf(h / 2.0, 5.0));
+  OFFROAD_CHECK(static_cast<int>(v.size()) == teacher_observation_size(config), "teacher observation size");
+  return v;
+}
+
 std::vector<float> DrivingObserver::teacher_vector(const Observation& obs) {
   update_dense(obs);
-  std::vector<float> v = proprioception(obs);
-  v.reserve(teacher_observation_size(config_));
   const Vec2 p = obs.state.pose.position();
   std::vector<Vec2> points;
   if (config_.dense_source == DenseSource::reference) {
@@ -234,28 +256,12 @@ std::vector<float> DrivingObserver::teacher_vector(const Observation& obs) {
     dense_progress_ = dense_polyline_.project(p, dense_progress_ - 2.0, dense_progress_ + 20.0);
     points = dense_polyline_.resample(dense_progress_, config_.dense_spacing_m, config_.dense_points);
   }
-  // body frame, scaled by the span they cover (Polyline::resample clamps at the end of the path)
-  const double scale = 1.0 / (config_.dense_points * config_.dense_spacing_m);
-  for (const Vec2& w : points) {
-    const Vec2 local = obs.state.pose.to_local(w);
-    v.push_back(clampf(local.x * scale, 3.0));
-    v.push_back(clampf(local.y * scale, 3.0));
-  }
-  const Vec2 goal = obs.state.pose.to_local(route_->goal);
-  const double distance = std::hypot(goal.x, goal.y);
-  v.push_back(float(distance > 1e-6 ? goal.x / distance : 1.0));
-  v.push_back(float(distance > 1e-6 ? goal.y / distance : 0.0));
-  v.push_back(clampf(distance / 100.0, 10.0));
-  if (static_cast<int>(obs.height_patch.heights.size()) != config_.height_patch_size * config_.height_patch_size)
-    throw std::logic_error("internal error: the observation has no height patch of the configured size");
-  for (float h : obs.height_patch.heights) v.push_back(clampf(h / 2.0, 5.0));
-  OFFROAD_CHECK(static_cast<int>(v.size()) == teacher_observation_size(config_), "teacher observation size");
-  return v;
+  return teacher_features(config_, obs, points, route_->goal);
 }
 
 std::vector<float> DrivingObserver::student_vector(const Observation& obs) {
   update_sparse(obs);
-  std::vector<float> v = proprioception(obs);
+  std::vector<float> v = proprioception_features(obs);
   // the next waypoints are those more than a metre ahead of the vehicle's projection on them
   const Vec2 p = obs.state.pose.position();
   size_t next = sparse_waypoints_.size() - 1;

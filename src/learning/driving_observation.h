@@ -81,6 +81,15 @@ int student_vector_size(const DrivingObservationConfig& config);
 ObservationLayout student_layout(const DrivingObservationConfig& config);
 ObservationLayout teacher_layout(const DrivingObservationConfig& config);
 
+/// The proprioception part of both vectors (8 values).
+std::vector<float> proprioception_features(const Observation& observation);
+/// The teacher vector for one state: proprioception, `dense_points` (world frame, config.dense_points
+/// of them, dense_spacing_m apart ahead of the vehicle), the goal, and observation.height_patch (which
+/// must have config.height_patch_size^2 samples). DrivingObserver and the teacher's rollout prior in
+/// RL+MPPI (teacher_prior.h) both call it.
+std::vector<float> teacher_features(const DrivingObservationConfig& config, const Observation& observation,
+                                    const std::vector<Vec2>& dense_points, Vec2 goal);
+
 /// Planning grids shared by every observer on the same terrain (building one samples the whole map).
 /// Thread-safe.
 class PlanningGridCache {
@@ -123,7 +132,6 @@ class DrivingObserver {
  private:
   void update_dense(const Observation& observation);
   void update_sparse(const Observation& observation);
-  std::vector<float> proprioception(const Observation& observation) const;
   std::vector<float> teacher_vector(const Observation& observation);
   std::vector<float> student_vector(const Observation& observation);
   void push_depth(const Image& depth);

@@ -1,6 +1,8 @@
 #include "learning/learned_controllers.h"
 
 #include "core/paths.h"
+#include "learning/sac_controller.h"
+#include "learning/teacher_prior.h"
 #include "offroad/error.h"
 
 namespace offroad::learning {
@@ -74,6 +76,16 @@ void register_learning_controllers(ControllerRegistry& registry) {
                 [] { return std::make_unique<LearnedController>("tadpo", PolicyRole::student); }});
   registry.add({"ppo", "vanilla PPO on the student observation (depth camera, MPPI-s waypoints)",
                 [] { return std::make_unique<LearnedController>("ppo", PolicyRole::student); }});
+  registry.add({"ppo+bc", "PPO plus a BC term toward the teacher's actions, on the student observation",
+                [] { return std::make_unique<LearnedController>("ppo+bc", PolicyRole::student); }});
+  registry.add({"bc", "behaviour cloning of the teacher on the student observation (teacher buffer)",
+                [] { return std::make_unique<LearnedController>("bc", PolicyRole::student); }});
+  registry.add({"dagger", "DAgger: the student trained on teacher labels of its own states",
+                [] { return std::make_unique<LearnedController>("dagger", PolicyRole::student); }});
+  registry.add({"iql", "implicit Q-learning on the teacher's data, student observation",
+                [] { return std::make_unique<LearnedController>("iql", PolicyRole::student); }});
+  register_sac_controllers(registry);
+  register_teacher_prior();  // RL+MPPI's `prior: teacher`
 }
 
 }  // namespace offroad::learning

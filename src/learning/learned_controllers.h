@@ -3,6 +3,7 @@
 //   teacher   MPPI-d waypoints + exact height patch + proprioception -> the PPO teacher policy
 //   tadpo     MPPI-s waypoints + depth camera + proprioception      -> the TADPO student
 //   ppo       the same student observation                         -> the vanilla-PPO student
+//   ppo+bc, bc, dagger, iql   the same student observation         -> those baselines' students
 //
 // The observation is DrivingObserver's, configured from the checkpoint - the code DrivingEnv trains
 // with - and the action is the policy's mean (deterministic at test time).
@@ -52,7 +53,7 @@ class LearnedController : public Controller {
   std::unique_ptr<DrivingObserver> observer_;
 };
 
-/// Adds `teacher`, `tadpo` and `ppo` to `registry`.
+/// Adds `teacher`, `tadpo`, `ppo`, `ppo+bc`, `bc`, `dagger` and `iql` to `registry` (and `sac`, `sac+teacher`: sac_controller.h).
 void register_learning_controllers(ControllerRegistry& registry);
 
 }  // namespace offroad::learning

@@ -137,4 +137,35 @@ LossTerms tad_loss(ActorCritic& policy, const Minibatch& batch, const TadLossCon
   return terms;
 }
 
+double bc_loss(ActorCritic& policy, const ObservationBatch& observations, const nn::Matrix& target_actions,
+               double coef) {
+  const Eigen::Index n = target_actions.cols();
+  OFFROAD_CHECK(n > 0 && observations.vector.cols() == n, "bc: observations and targets must have n columns");
+  OFFROAD_CHECK(target_actions.rows() == policy.action_size(), "bc: targets have the wrong number of rows");
+  ActorCriticTape tape;
+  const bool backward = coef != 0.0;
+  const nn::Matrix mean =
+      policy.forward(observations.vector, observations.image, backward ? &tape : nullptr, false).mean;
+  const nn::Matrix residual = mean - target_actions;
+  const double loss = 0.5 * residual.cast<double>().squaredNorm() / double(n);
+  // dL/dmu = (mu - a) / n
+  if (backward) policy.backward(residual * static_cast<float>(coef / double(n)), nullptr, tape);
+  return loss;
+}
+
+double expectile_loss(const nn::RowVector& u, double tau, nn::RowVector* grad) {
+  OFFROAD_CHECK(tau > 0.0 && tau < 1.0, "expectile tau must be in (0, 1)");
+  const Eigen::Index n = u.cols();
+  OFFROAD_CHECK(n > 0, "expectile loss of no residuals");
+  if (grad) grad->resize(n);
+  double sum = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double r = u(i);
+    const double weight = r < 0.0 ? 1.0 - tau : tau;
+    sum += weight * r * r;
+    if (grad) (*grad)(i) = static_cast<float>(2.0 * weight * r / double(n));
+  }
+  return sum / double(n);
+}
+
 }  // namespace offroad::learning

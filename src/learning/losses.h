@@ -10,6 +10,10 @@
 //     rho = exp(log pi(a|s_student) - log mu(a|s_teacher))
 //     D = G - V(s_student)  with V detached;  D_hat = (D - mean(A_teacher)) / (std(D) + 1e-8)
 //     L_TAD = -mean(max(0, D_hat min(rho, 1 + eps_T)));  loss = tad_coef L_TAD - teacher_ent_coef H
+//   BC (BC, DAgger, PPO+BC): regression of the policy mean onto target (teacher) actions
+//     L_BC = 0.5 mean_i |mu(s_i) - a_i|^2        (squared norm over the action dimensions)
+//   Expectile (IQL's value loss), for residuals u_i:
+//     L_tau = mean_i |tau - 1(u_i < 0)| u_i^2     (tau = 0.5: half the mean squared error)
 #pragma once
 
 #include "learning/actor_critic.h"
@@ -55,6 +59,16 @@ LossTerms ppo_loss(ActorCritic& policy, const Minibatch& batch, const PpoLossCon
 /// gradient; the critic's parameters receive none.
 LossTerms tad_loss(ActorCritic& policy, const Minibatch& batch, const TadLossConfig& config,
                    bool accumulate_gradients);
+
+/// The BC loss of the policy mean on `observations` (vector part already normalised) against
+/// `target_actions` (action_size x n). With `coef` != 0, adds coef * dL_BC into the actor's (and the
+/// encoder's) parameter gradients; the critic and the log-std receive none. Returns L_BC.
+double bc_loss(ActorCritic& policy, const ObservationBatch& observations, const nn::Matrix& target_actions,
+               double coef);
+
+/// The expectile loss L_tau of residuals `u` (1 x n), tau in (0, 1). If `grad` is given, it
+/// receives dL_tau/du (1 x n).
+double expectile_loss(const nn::RowVector& u, double tau, nn::RowVector* grad = nullptr);
 
 /// Sample mean and (n - 1)-denominator standard deviation, as torch.std; 0 for fewer than 2 values.
 double row_mean(const nn::RowVector& x);

@@ -25,6 +25,8 @@ class TeacherPolicy {
   virtual ~TeacherPolicy() = default;
   virtual Decision act(const ObservationBatch& observations, Rng& rng) = 0;
   virtual nn::RowVector value(const ObservationBatch& observations) = 0;
+  /// The teacher's deterministic action (its mean, unclipped): the label DAgger trains on.
+  virtual nn::Matrix mean_action(const ObservationBatch& observations) = 0;
 };
 
 /// A trained actor-critic as a frozen teacher. With `privileged` it reads the observations'
@@ -34,6 +36,7 @@ class ActorCriticTeacher : public TeacherPolicy {
   ActorCriticTeacher(const ActorCritic& network, bool privileged);
   Decision act(const ObservationBatch& observations, Rng& rng) override;
   nn::RowVector value(const ObservationBatch& observations) override;
+  nn::Matrix mean_action(const ObservationBatch& observations) override;
 
  private:
   ActorCriticOutput evaluate(const ObservationBatch& observations, bool with_value) const;
@@ -44,10 +47,28 @@ class ActorCriticTeacher : public TeacherPolicy {
 /// The teacher buffer: raw student observations (vector, image) and privileged ones, the teacher's
 /// actions, log mu, teacher values, rewards, episode starts, and GAE advantages / lambda-returns
 /// computed with the teacher's critic.
+///
+/// The transitions' next states (for off-policy learners such as IQL): sample i = t * envs + e is
+/// followed by sample i + envs unless its episode ended (buffer.terminated / buffer.truncated) or t
+/// is the last step; then the next state is the truncated episode's final observation or
+/// `last_observations` column e. A terminated sample has no next state (done = 1).
 struct TeacherData {
   RolloutBuffer buffer;
   std::vector<EpisodeSummary> episodes;  ///< the teacher's episodes that ended while filling
+  ObservationBatch last_observations;    ///< one column per env: the observations after the last step
+  std::vector<int> truncated_samples;    ///< buffer indices of the truncated samples, ascending ...
+  ObservationBatch truncated_final_observations;  ///< ... and their episodes' final observations
 };
+
+/// Where the next state of buffer sample `sample` is stored: column `column` of `*batch` (the
+/// buffer's observations, last_observations or truncated_final_observations), or batch null for a
+/// terminated sample (done = 1, no next state). Throws InputError if the data has no next states
+/// (last_observations empty).
+struct NextState {
+  const ObservationBatch* batch = nullptr;
+  int column = 0;
+};
+NextState next_state(const TeacherData& data, int sample);
 
 /// Lets the frozen teacher drive `env` for `steps_per_env` steps per env (starting from
 /// reset_all(seed)), actions sampled with an Rng seeded from `seed`; the actions sent to the env are

@@ -69,6 +69,10 @@ nlohmann::json to_json(const TadpoConfig& c) {
           {"teacher_steps_per_env", c.teacher_steps_per_env}};
 }
 
+nlohmann::json to_json(const PpoBcConfig& c) {
+  return {{"bc_coef", c.bc_coef}, {"teacher_steps_per_env", c.teacher_steps_per_env}};
+}
+
 PpoTrainer::PpoTrainer(VecEnv& env, ActorCritic& policy, const PpoConfig& config)
     : env_(env),
       policy_(policy),
@@ -96,8 +100,22 @@ void PpoTrainer::set_teacher_data(TeacherData data, const TadpoConfig& config) {
   if (obs.vector.rows() != policy_.layout().vector_size || obs.image.rows() != policy_.layout().image_size() ||
       data.buffer.actions.rows() != policy_.action_size())
     throw InputError("tadpo: the teacher buffer's student observations do not match the policy's layout");
+  if (bc_data_) throw InputError("tadpo: the trainer already has PPO+BC data");
   teacher_ = std::move(data);
   tadpo_ = config;
+}
+
+void PpoTrainer::set_bc_data(TeacherData data, const PpoBcConfig& config) {
+  if (!(config.bc_coef >= 0 && std::isfinite(config.bc_coef)))
+    throw InputError("ppo+bc config: bc_coef " + std::to_string(config.bc_coef) + " must be >= 0");
+  if (teacher_) throw InputError("ppo+bc: the trainer already has TADPO teacher data");
+  const ObservationBatch& obs = data.buffer.observations;
+  if (obs.size() == 0) throw InputError("ppo+bc: the teacher buffer is empty");
+  if (obs.vector.rows() != policy_.layout().vector_size || obs.image.rows() != policy_.layout().image_size() ||
+      data.buffer.actions.rows() != policy_.action_size())
+    throw InputError("ppo+bc: the teacher buffer's student observations do not match the policy's layout");
+  bc_data_ = std::move(data);
+  ppo_bc_ = config;
 }
 
 nn::RowVector PpoTrainer::values_of(const ObservationBatch& raw) const {
@@ -137,7 +155,7 @@ void PpoTrainer::collect_rollout(IterationStats& stats) {
 void PpoTrainer::update(IterationStats& stats) {
   const std::vector<nn::NamedParameter>& parameters = optimizer_.parameters();
   const auto normalize = [this](const nn::Matrix& raw) { return policy_.normalize(raw); };
-  double policy_loss = 0, value_loss = 0, entropy = 0, kl = 0, clip_fraction = 0, tad = 0;
+  double policy_loss = 0, value_loss = 0, entropy = 0, kl = 0, clip_fraction = 0, tad = 0, bc = 0;
   int students = 0, teachers = 0;
   bool stop = false;
   for (int epoch = 0; epoch < config_.epochs && !stop; ++epoch) {
@@ -164,6 +182,15 @@ void PpoTrainer::update(IterationStats& stats) {
         kl += terms.approx_kl;
         clip_fraction += terms.clip_fraction;
         ++students;
+        if (bc_data_) {
+          if (next_bc_batch_ >= bc_batches_.size()) {
+            bc_batches_ = shuffled_minibatches(bc_data_->buffer.size(), config_.minibatch_size, minibatch_rng_);
+            next_bc_batch_ = 0;
+          }
+          const Minibatch batch = bc_data_->buffer.gather(bc_batches_[next_bc_batch_++], normalize);
+          bc += bc_loss(policy_, batch.observations, batch.actions, ppo_bc_.bc_coef);
+          ++teachers;
+        }
       } else {
         const Minibatch batch = teacher_->buffer.gather(teacher_batches[next_teacher++], normalize);
         tad += tad_loss(policy_, batch, tadpo_.loss, true).policy_loss;
@@ -180,7 +207,8 @@ void PpoTrainer::update(IterationStats& stats) {
   stats.entropy = students ? entropy / students : policy_.distribution().entropy();
   stats.approx_kl = students ? kl / students : kNaN;
   stats.clip_fraction = students ? clip_fraction / students : kNaN;
-  stats.tad_loss = teachers ? tad / teachers : kNaN;
+  stats.tad_loss = teacher_ && teachers ? tad / teachers : kNaN;
+  stats.bc_loss = bc_data_ && teachers ? bc / teachers : kNaN;
 }
 
 IterationStats PpoTrainer::iterate() {

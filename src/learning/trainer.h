@@ -3,6 +3,12 @@
 // minibatch updates. Without teacher data every minibatch is a PPO minibatch; with teacher data
 // (set_teacher_data) the minibatches follow tadpo_schedule() and teacher minibatches use the TAD
 // loss (losses.h). One Adam step with global grad-norm clipping per minibatch.
+//
+// PPO+BC (set_bc_data; METHOD.md, "PPO+BC"): every student minibatch's loss gets a behaviour-
+// cloning term on a minibatch of the teacher buffer (the same buffer TADPO uses: student
+// observations, the teacher's actions), so the only difference from TADPO is the teacher loss:
+//   loss = L_PPO(student minibatch) + bc_coef L_BC(teacher minibatch),  L_BC = 0.5 mean |mu(s) - a|^2
+// The teacher minibatches cycle through a fresh shuffle of the buffer whenever it is used up.
 #pragma once
 
 #include <chrono>
@@ -48,6 +54,13 @@ struct TadpoConfig {
 };
 nlohmann::json to_json(const TadpoConfig& config);
 
+/// PPO+BC's own hyperparameters.
+struct PpoBcConfig {
+  double bc_coef = 0.5;              ///< weight of L_BC against the PPO loss
+  int teacher_steps_per_env = 1024;  ///< the teacher buffer holds this x num_envs transitions
+};
+nlohmann::json to_json(const PpoBcConfig& config);
+
 class PpoTrainer {
  public:
   /// `env` and `policy` must outlive the trainer; the envs are reset here from the config's seed.
@@ -56,6 +69,9 @@ class PpoTrainer {
   /// Makes the update TADPO's. The teacher buffer's layout must match the env's.
   void set_teacher_data(TeacherData data, const TadpoConfig& config);
   bool has_teacher() const { return teacher_.has_value(); }
+  /// Makes the update PPO+BC's (exclusive with set_teacher_data). The teacher buffer's layout must
+  /// match the env's.
+  void set_bc_data(TeacherData data, const PpoBcConfig& config);
 
   /// One rollout and one update.
   IterationStats iterate();
@@ -83,6 +99,10 @@ class PpoTrainer {
   Rng action_rng_, minibatch_rng_, schedule_rng_;
   std::optional<TeacherData> teacher_;
   TadpoConfig tadpo_;
+  std::optional<TeacherData> bc_data_;
+  PpoBcConfig ppo_bc_;
+  std::vector<std::vector<int>> bc_batches_;
+  size_t next_bc_batch_ = 0;
   std::deque<EpisodeSummary> recent_;
   long long total_iterations_ = 0, iteration_ = 0, env_steps_ = 0, episodes_ = 0;
   std::chrono::steady_clock::time_point start_;

@@ -37,7 +37,8 @@ const std::vector<std::string>& iteration_csv_keys() {
       "iteration",   "env_steps",     "episodes",      "episodic_return",    "episodic_length",
       "success_rate", "policy_loss",  "value_loss",    "entropy",            "tad_loss",
       "approx_kl",   "clip_fraction", "explained_variance", "learning_rate", "student_minibatches",
-      "teacher_minibatches", "steps_per_second", "wall_time_s"};
+      "teacher_minibatches", "steps_per_second", "wall_time_s", "bc_loss", "q_loss",
+      "alpha", "teacher_sample_fraction"};
   return keys;
 }
 
@@ -48,10 +49,21 @@ std::string iteration_csv_row(const IterationStats& s) {
       cell(s.policy_loss),         cell(s.value_loss),          cell(s.entropy),
       cell(s.tad_loss),            cell(s.approx_kl),           cell(s.clip_fraction),
       cell(s.explained_variance),  cell(s.learning_rate),       std::to_string(s.student_minibatches),
-      std::to_string(s.teacher_minibatches), cell(s.steps_per_second), cell(s.wall_time_s)};
+      std::to_string(s.teacher_minibatches), cell(s.steps_per_second), cell(s.wall_time_s),
+      cell(s.bc_loss),             cell(s.q_loss),              cell(s.alpha),
+      cell(s.teacher_sample_fraction)};
   std::string row;
   for (size_t i = 0; i < cells.size(); ++i) row += (i ? "," : "") + cells[i];
   return row;
+}
+
+IterationStats blank_iteration_stats() {
+  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  IterationStats s;
+  s.episodic_return = s.episodic_length = s.success_rate = nan;
+  s.policy_loss = s.value_loss = s.entropy = s.tad_loss = s.approx_kl = s.clip_fraction = nan;
+  s.explained_variance = s.learning_rate = s.steps_per_second = nan;
+  return s;
 }
 
 std::string progress_line(const IterationStats& s, long long total_iterations, long long total_steps) {
@@ -67,13 +79,20 @@ std::string progress_line(const IterationStats& s, long long total_iterations, l
 }
 
 void write_learning_curve(const std::vector<IterationStats>& history, const std::string& title,
-                          const std::filesystem::path& file) {
+                          const std::filesystem::path& file, CurveAxis x_axis) {
+  std::vector<double> xs;
+  double gradient_steps = 0;
+  for (const IterationStats& s : history) {
+    gradient_steps += s.student_minibatches + s.teacher_minibatches;
+    xs.push_back(x_axis == CurveAxis::env_steps ? double(s.env_steps) : gradient_steps);
+  }
   const int width = 800, height = 480, left = 70, right = 70, top = 40, bottom = 50;
   cv::Mat image(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
   const int plot_w = width - left - right, plot_h = height - top - bottom;
   double max_steps = 1, lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (const IterationStats& s : history) {
-    max_steps = std::max(max_steps, double(s.env_steps));
+  for (size_t k = 0; k < history.size(); ++k) {
+    const IterationStats& s = history[k];
+    max_steps = std::max(max_steps, xs[k]);
     if (std::isfinite(s.episodic_return)) {
       lo = std::min(lo, s.episodic_return);
       hi = std::max(hi, s.episodic_return);
@@ -101,17 +120,18 @@ void write_learning_curve(const std::vector<IterationStats>& history, const std:
   }
   cv::rectangle(image, {left, top}, {left + plot_w, top + plot_h}, axis, 1);
   cv::putText(image, title, {left, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, axis, 1, cv::LINE_AA);
-  cv::putText(image, "env steps", {left + plot_w / 2 - 30, height - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, axis, 1,
+  cv::putText(image, x_axis == CurveAxis::env_steps ? "env steps" : "gradient steps", {left + plot_w / 2 - 30, height - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.5, axis, 1,
               cv::LINE_AA);
   cv::putText(image, "return", {left + 5, top + 15}, cv::FONT_HERSHEY_SIMPLEX, 0.45, blue, 1, cv::LINE_AA);
   cv::putText(image, "success rate", {left + plot_w - 100, top + 15}, cv::FONT_HERSHEY_SIMPLEX, 0.45, orange, 1,
               cv::LINE_AA);
 
   std::vector<cv::Point> returns, success;
-  for (const IterationStats& s : history) {
+  for (size_t k = 0; k < history.size(); ++k) {
+    const IterationStats& s = history[k];
     if (!std::isfinite(s.episodic_return)) continue;
-    returns.emplace_back(px(s.env_steps), py((s.episodic_return - lo) / (hi - lo)));
-    success.emplace_back(px(s.env_steps), py(std::clamp(s.success_rate, 0.0, 1.0)));
+    returns.emplace_back(px(xs[k]), py((s.episodic_return - lo) / (hi - lo)));
+    success.emplace_back(px(xs[k]), py(std::clamp(s.success_rate, 0.0, 1.0)));
   }
   if (returns.size() > 1) {
     cv::polylines(image, returns, false, blue, 2, cv::LINE_AA);

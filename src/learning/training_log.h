@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -29,7 +30,19 @@ struct IterationStats {
   int teacher_minibatches = 0;
   double steps_per_second = 0.0;    ///< environment steps per wall-clock second, whole iteration
   double wall_time_s = 0.0;         ///< cumulative
+  /// L_BC toward the teacher's actions (ppo+bc: the BC term; bc, dagger: the whole loss).
+  double bc_loss = std::numeric_limits<double>::quiet_NaN();
+  /// IQL's Q regression loss; SAC's twin-Q loss L_Q.
+  double q_loss = std::numeric_limits<double>::quiet_NaN();
+  /// SAC: the entropy coefficient (mean over the iteration's updates).
+  double alpha = std::numeric_limits<double>::quiet_NaN();
+  /// SAC+teacher: the share of sampled transitions that came from the teacher's half.
+  double teacher_sample_fraction = std::numeric_limits<double>::quiet_NaN();
 };
+
+/// Every loss and statistic NaN, the counters 0: the start of an iteration's record for an
+/// algorithm that fills in only what it has.
+IterationStats blank_iteration_stats();
 
 /// The CSV column names, in order.
 const std::vector<std::string>& iteration_csv_keys();
@@ -39,10 +52,14 @@ std::string iteration_csv_row(const IterationStats& stats);
 /// "iter 3/10 | steps 3072/10240 | return 1.23 | success 0.40 | 2345 steps/s | ETA 0:00:03".
 std::string progress_line(const IterationStats& stats, long long total_iterations, long long total_steps);
 
-/// Draws return (left axis) and success rate (right axis, [0, 1]) against env steps and writes a
+/// The learning curve's x axis: environment steps, or gradient steps (the running sum of
+/// student_minibatches + teacher_minibatches) for learners that train on a fixed dataset.
+enum class CurveAxis { env_steps, gradient_steps };
+
+/// Draws return (left axis) and success rate (right axis, [0, 1]) against `axis` and writes a
 /// PNG. Throws InputError naming the file if it cannot be written.
 void write_learning_curve(const std::vector<IterationStats>& history, const std::string& title,
-                          const std::filesystem::path& file);
+                          const std::filesystem::path& file, CurveAxis axis = CurveAxis::env_steps);
 
 /// Appends iterations to a CSV file (header written on open) and keeps them for the curve.
 class TrainingLog {

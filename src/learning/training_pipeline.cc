@@ -4,8 +4,10 @@
 
 #include "core/paths.h"
 #include "core/random.h"
+#include "learning/imitation_training.h"
 #include "learning/learned_controllers.h"
 #include "learning/policy_checkpoint.h"
+#include "learning/sac_training.h"
 #include "learning/tadpo.h"
 #include "offroad/error.h"
 #include "scenario/suite.h"
@@ -36,12 +38,39 @@ TrainProfile quick_profile() {
   p.student_ppo.minibatch_size = 64;
   p.student_ppo.epochs = 2;
   p.tadpo.teacher_steps_per_env = 32;
+  // SAC: 2 iterations of 4 x 32 steps; the 256-transition buffer (sac+teacher: 128 of them the
+  // teacher's) wraps in the second, and an update every VecEnv step after the first 64 steps.
+  p.sac.total_steps = 4LL * 32 * 2;
+  p.sac.steps_per_env = 32;
+  p.sac.replay_capacity = 256;
+  p.sac.batch_size = 32;
+  p.sac.learning_starts = 64;
+  p.sac.updates_per_step = 0.25;
+  p.sac_network.actor_hidden = {64, 64};
+  p.sac_network.critic_hidden = {64, 64};
+  // ppo+bc as tadpo; bc / iql: a 128-step teacher buffer, 2 logged iterations each with 16
+  // evaluation steps per env; dagger: 2 iterations of 4 x 32 steps
+  p.ppo_bc.teacher_steps_per_env = 32;
+  p.offline_teacher_steps_per_env = 32;
+  p.evaluation_steps_per_env = 16;
+  p.bc.epochs = 2;
+  p.bc.minibatch_size = 64;
+  p.dagger.iterations = 2;
+  p.dagger.steps_per_env = 32;
+  p.dagger.epochs = 2;
+  p.dagger.minibatch_size = 64;
+  p.iql.gradient_steps = 20;
+  p.iql.steps_per_iteration = 10;
+  p.iql.minibatch_size = 64;
+  p.iql.critic_hidden = {64, 64};
   p.checkpoint_every = 1;
   return p;
 }
 
 // Sized so each run fits the 45-minute budget on two cores at the measured throughput
-// (docs/learning.md: teacher ~450 env steps/s, student ~160 with rendering, updates included).
+// (docs/learning.md: teacher ~450 env steps/s idle, 310 average over the committed run on a loaded
+// machine; student env ~290 steps/s with rendering before updates). The student's 250k steps are
+// what the committed TADPO and PPO checkpoints were trained with: the same budget for both.
 TrainProfile full_profile() {
   TrainProfile p;
   p.name = "full";
@@ -56,11 +85,43 @@ TrainProfile full_profile() {
   p.teacher_network.critic_hidden = {128, 128};
   p.teacher_network.initial_log_std = -0.5;
   p.student_ppo.steps_per_env = 256;
-  p.student_ppo.total_steps = 350'000;
+  p.student_ppo.total_steps = 250'000;
   p.student_network.actor_hidden = {128, 128};
   p.student_network.critic_hidden = {128, 128};
   p.student_network.initial_log_std = -0.5;
   p.tadpo.teacher_steps_per_env = 2048;
+  // SAC, sized from a short run of these settings (nice -n 10, machine loaded, CPU time): a student
+  // env step ~4.1-4.7 ms CPU (8 envs on the 2 threads: ~2.4 ms wall), one update ~0.10-0.19 s CPU at
+  // batch 128 (0.39 s at 256; single-threaded: the CNN runs 5 forward and 2 backward passes per
+  // update). 100k steps (~500 s with a 2x margin for World rebuilds) + 6 250 updates (~1 200 s) is
+  // ~30 min; sac+teacher adds the 50k-step teacher buffer (~400 s, privileged env with MPPI-d and
+  // the student's camera), ~37 min. Hence a low update-to-data ratio (1/16: one update every other
+  // VecEnv step) - SAC here is compute-bound, not sample-bound.
+  p.sac.total_steps = 100'000;
+  p.sac.steps_per_env = 64;
+  p.sac.replay_capacity = 100'000;
+  p.sac.batch_size = 128;
+  p.sac.learning_starts = 5'000;
+  p.sac.updates_per_step = 1.0 / 16;
+  p.sac_network.actor_hidden = {128, 128};
+  p.sac_network.critic_hidden = {128, 128};
+  // The imitation baselines, sized from the measured CPU costs (one gradient step at batch 256 with
+  // the CNN student: BC 0.16 s, IQL 0.20 s; /tmp timing with `nice -n 10`) and the env rates above
+  // (~160 student steps/s, ~110 for the teacher-buffer / DAgger env, which adds MPPI-d and the
+  // privileged observation). bc: 32k-step buffer 300 s + 40 x 128 steps 830 s + evaluation 130 s
+  // ~ 21 min; iql: 300 s + 8000 steps 1580 s + evaluation 50 s ~ 32 min; dagger: 10 x 8 x 1024
+  // rollout steps 745 s + 2 epochs over the growing aggregate (1760 steps) 570 s ~ 22 min (the
+  // aggregate ends at 82k samples, 2.7 GB); ppo+bc: the tadpo run (one BC minibatch per student
+  // minibatch, as many as TADPO's teacher minibatches at p = 0.5).
+  p.ppo_bc.teacher_steps_per_env = 2048;
+  p.offline_teacher_steps_per_env = 4096;
+  p.evaluation_steps_per_env = 64;
+  p.bc.epochs = 40;
+  p.dagger.iterations = 10;
+  p.dagger.steps_per_env = 1024;
+  p.dagger.epochs = 2;
+  p.iql.gradient_steps = 8'000;
+  p.iql.steps_per_iteration = 500;
   p.checkpoint_every = 10;
   return p;
 }
@@ -110,6 +171,8 @@ IterationStats train_loop(PpoTrainer& trainer, const TrainProfile& profile,
 
 }  // namespace
 
+std::vector<DrivingRoute> profile_routes(const TrainingRoutes& routes) { return training_routes(routes); }
+
 TrainProfile train_profile(const std::string& name) {
   if (name == "quick") return quick_profile();
   if (name == "full") return full_profile();
@@ -127,22 +190,35 @@ nlohmann::json to_json(const TrainProfile& p) {
           {"student_ppo", to_json(p.student_ppo)},
           {"student_network", to_json(p.student_network)},
           {"tadpo", to_json(p.tadpo)},
+          {"sac", to_json(p.sac)},
+          {"sac_network", to_json(p.sac_network)},
+          {"ppo_bc", to_json(p.ppo_bc)},
+          {"bc", to_json(p.bc)},
+          {"dagger", to_json(p.dagger)},
+          {"iql", to_json(p.iql)},
+          {"offline_teacher_steps_per_env", p.offline_teacher_steps_per_env},
+          {"evaluation_steps_per_env", p.evaluation_steps_per_env},
           {"checkpoint_every", p.checkpoint_every}};
 }
 
 TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
   const std::string& method = options.method;
-  if (method != "teacher" && method != "tadpo" && method != "ppo")
-    throw InputError("train: unknown method \"" + method + "\" (known: teacher, tadpo, ppo)");
+  if (method == "sac" || method == "sac+teacher") return run_sac_training(options, train_profile(options.profile), progress);
+  if (method == "bc" || method == "dagger" || method == "iql")
+    return run_imitation_training(options, train_profile(options.profile), progress);
+  if (method != "teacher" && method != "tadpo" && method != "ppo" && method != "ppo+bc")
+    throw InputError("train: unknown method \"" + method +
+                     "\" (known: teacher, tadpo, ppo, ppo+bc, bc, dagger, iql, sac, sac+teacher)");
+  const bool with_teacher = method == "tadpo" || method == "ppo+bc";
   TrainProfile profile = train_profile(options.profile);
   const auto start = Clock::now();
   const std::filesystem::path out = options.out.empty() ? default_run_dir(method, options.seed) : options.out;
   std::filesystem::create_directories(out);
 
-  // tadpo: the teacher and the observation config it was trained with, checked before any work
+  // tadpo, ppo+bc: the teacher and the observation config it was trained with, checked before any work
   std::optional<DrivingPolicy> teacher;
   std::filesystem::path teacher_file;
-  if (method == "tadpo") {
+  if (with_teacher) {
     const std::filesystem::path& file = teacher_file =
         options.teacher.empty() ? default_run_dir("teacher", options.seed) / "policy.ckpt" : options.teacher;
     teacher = load_driving_policy(file, PolicyRole::teacher);
@@ -168,7 +244,9 @@ TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
     auto envs = make_driving_envs(routes, buffer_env, profile.num_envs, &pool);
     ActorCriticTeacher frozen(*teacher->network, /*privileged=*/true);
     const auto t0 = Clock::now();
-    teacher_data = fill_teacher_buffer(*envs, frozen, profile.tadpo.teacher_steps_per_env, ppo.gamma, ppo.gae_lambda,
+    const int teacher_steps =
+        method == "ppo+bc" ? profile.ppo_bc.teacher_steps_per_env : profile.tadpo.teacher_steps_per_env;
+    teacher_data = fill_teacher_buffer(*envs, frozen, teacher_steps, ppo.gamma, ppo.gae_lambda,
                                        derive_seed(ppo.seed, {hash_name("teacher-buffer")}));
     result.teacher_buffer_steps = teacher_data->buffer.size();
     const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -189,7 +267,8 @@ TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
       role == PolicyRole::teacher ? profile.teacher_network : profile.student_network;
   ActorCritic policy(envs->layout(), 2, network_config, derive_seed(ppo.seed, {hash_name("network")}));
   PpoTrainer trainer(*envs, policy, ppo);
-  if (teacher_data) trainer.set_teacher_data(std::move(*teacher_data), profile.tadpo);
+  if (teacher_data && method == "tadpo") trainer.set_teacher_data(std::move(*teacher_data), profile.tadpo);
+  if (teacher_data && method == "ppo+bc") trainer.set_bc_data(std::move(*teacher_data), profile.ppo_bc);
 
   nlohmann::json run = {{"method", method}, {"seed", options.seed}, {"profile", to_json(profile)}};
   if (teacher) run["teacher_checkpoint"] = teacher_file.string();
@@ -199,7 +278,8 @@ TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
     metadata.seed = options.seed;
     metadata.steps = steps;
     metadata.extra = {{"profile", profile.name}, {"ppo", to_json(ppo)}};
-    if (teacher) metadata.extra["tadpo"] = to_json(profile.tadpo);
+    if (method == "tadpo") metadata.extra["tadpo"] = to_json(profile.tadpo);
+    if (method == "ppo+bc") metadata.extra["ppo_bc"] = to_json(profile.ppo_bc);
     save_driving_policy(out / "policy.ckpt", policy, role, profile.env.inputs, metadata);
   };
   result.last = train_loop(trainer, profile, method + " (seed " + std::to_string(options.seed) + ")", out, save,

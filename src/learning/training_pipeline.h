@@ -4,6 +4,8 @@
 //   tadpo    the frozen teacher fills the teacher buffer once (student observations recorded), then
 //            PPO + TAD minibatches on the student observation (METHOD.md, "TADPO, exactly")
 //   ppo      PPO on the student observation, the same reward: the paper's "vanilla PPO" row
+//   ppo+bc   PPO on the student observation plus a BC term on the teacher buffer (trainer.h)
+//   bc, dagger, iql   imitation_training.h
 //
 // Profiles ("quick": the whole pipeline in seconds, for CI; "full": the benchmark's training run)
 // are TrainProfile values, documented in docs/learning.md. A run writes into its folder:
@@ -16,7 +18,11 @@
 #include <string>
 
 #include "learning/actor_critic.h"
+#include "learning/bc.h"
+#include "learning/dagger.h"
 #include "learning/driving_env.h"
+#include "learning/iql.h"
+#include "learning/sac.h"
 #include "learning/trainer.h"
 
 namespace offroad::learning {
@@ -42,19 +48,30 @@ struct TrainProfile {
   PpoConfig student_ppo;             ///< tadpo and ppo
   ActorCriticConfig student_network;
   TadpoConfig tadpo;
+  SacConfig sac;                     ///< sac and sac+teacher (sac_training.h)
+  SacNetworkConfig sac_network;
+  PpoBcConfig ppo_bc;                ///< ppo+bc (with student_ppo, student_network)
+  BcConfig bc;                       ///< bc, dagger, iql: the student network is student_network
+  DaggerConfig dagger;
+  IqlConfig iql;
+  int offline_teacher_steps_per_env = 1024;  ///< bc, iql: the teacher buffer holds this x num_envs steps
+  int evaluation_steps_per_env = 128;        ///< bc, iql: evaluation steps per env after each iteration
   int checkpoint_every = 10;         ///< iterations between intermediate checkpoints
 };
+
+/// The profile's training routes (the train suite and / or random ones); InputError if none.
+std::vector<DrivingRoute> profile_routes(const TrainingRoutes& routes);
 
 /// "quick" or "full"; InputError listing them otherwise.
 TrainProfile train_profile(const std::string& name);
 nlohmann::json to_json(const TrainProfile& profile);
 
 struct TrainOptions {
-  std::string method;                ///< teacher, tadpo or ppo
+  std::string method;                ///< teacher, tadpo, ppo, ppo+bc, bc, dagger, iql, sac or sac+teacher
   std::string profile = "quick";
   uint64_t seed = 0;
   std::filesystem::path out;         ///< empty: default_run_dir(method, seed)
-  std::filesystem::path teacher;     ///< tadpo: the teacher checkpoint (empty: baselines/teacher/seed<S>/policy.ckpt)
+  std::filesystem::path teacher;     ///< all but teacher, ppo, sac: the teacher checkpoint (empty: baselines/teacher/seed<S>/policy.ckpt)
 };
 
 struct TrainResult {

@@ -32,6 +32,39 @@ void ObservationBatch::set(int column, const EnvObservation& observation) {
   copy_column(privileged, column, observation.privileged, "privileged");
 }
 
+ObservationBatch ObservationBatch::select(const std::vector<int>& columns) const {
+  ObservationBatch out;
+  const int n = static_cast<int>(columns.size());
+  out.vector.resize(vector.rows(), n);
+  out.image.resize(image.rows(), n);
+  out.privileged.resize(privileged.rows(), n);
+  for (int k = 0; k < n; ++k) {
+    const int c = columns[k];
+    OFFROAD_CHECK(c >= 0 && c < vector.cols(), "observation column out of range");
+    out.vector.col(k) = vector.col(c);
+    if (image.rows() > 0) out.image.col(k) = image.col(c);
+    if (privileged.rows() > 0) out.privileged.col(k) = privileged.col(c);
+  }
+  return out;
+}
+
+void ObservationBatch::append(const ObservationBatch& other) {
+  if (vector.cols() == 0 && image.cols() == 0 && privileged.cols() == 0) {
+    *this = other;
+    return;
+  }
+  const auto grow = [](nn::Matrix& into, const nn::Matrix& from, const char* part) {
+    OFFROAD_CHECK(into.rows() == from.rows(), std::string("appended observations differ in their ") + part + " size");
+    const Eigen::Index old = into.cols();
+    into.conservativeResize(Eigen::NoChange, old + from.cols());
+    into.rightCols(from.cols()) = from;
+  };
+  OFFROAD_CHECK(other.vector.cols() == other.image.cols() || other.image.rows() == 0, "ragged observation batch");
+  grow(vector, other.vector, "vector");
+  grow(image, other.image, "image");
+  grow(privileged, other.privileged, "privileged");
+}
+
 ObservationBatch VecEnv::reset_all(uint64_t seed) {
   ObservationBatch batch = ObservationBatch::zeros(layout(), num_envs());
   for (int i = 0; i < num_envs(); ++i) batch.set(i, reset(i, derive_seed(seed, {static_cast<uint64_t>(i)})));

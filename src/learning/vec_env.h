@@ -66,6 +66,10 @@ struct ObservationBatch {
   static ObservationBatch zeros(const ObservationLayout& layout, int n);
   /// Copies `observation` into column `column` (checks the sizes against the batch's rows).
   void set(int column, const EnvObservation& observation);
+  /// The columns `columns` of every part, in that order.
+  ObservationBatch select(const std::vector<int>& columns) const;
+  /// Appends the columns of `other` (same part sizes, or this batch empty) after this batch's.
+  void append(const ObservationBatch& other);
 };
 
 /// An episode that ended during a VecEnv step.

@@ -52,7 +52,7 @@ std::unique_ptr<Planner> make_dense(PlannerController::Algorithm algorithm, cons
       break;
     case PlannerController::Algorithm::rlmppi: {
       auto m = std::make_unique<MppiPlanner>(name);
-      m->set_policy(std::make_shared<PurePursuitPolicy>());
+      m->set_policy(std::make_shared<PurePursuitPolicy>());  // replaced by the `prior` at reset()
       p = std::move(m);
       break;
     }
@@ -76,6 +76,13 @@ PlannerController::PlannerController(std::string name, Algorithm algorithm, bool
       .string("guidance", "sparse", {"route", "sparse"},
               "what the dense planner follows: MPPI-s waypoints (the paper's hierarchy) or the route's reference path");
   PidTracker::declare(parameters_);
+  if (algorithm_ == Algorithm::rlmppi) {
+    parameters_
+        .string("prior", "pursuit", {},
+                "RL+MPPI's rolled-out policy: \"pursuit\" (pure pursuit of the guidance) or \"teacher\" "
+                "(the trained privileged policy; needs its checkpoint)")
+        .string("prior_checkpoint", "", {}, "the prior's checkpoint (empty: baselines/teacher/seed0/policy.ckpt)");
+  }
   if (algorithm_ != Algorithm::sparse_only) {
     dense_ = make_dense(algorithm_, name_, real_time_budget);
     mirror(dense_->parameters(), "dense_", parameters_);
@@ -101,6 +108,11 @@ void PlannerController::reset(const EpisodeContext& context) {
     dense_->mutable_parameters().configure(extract(parameters_, "dense_", dense_->parameters()), name_);
     grid = Planner::build_grid(*context.terrain, dense_->parameters());
     dense_->reset(grid, vehicle_, derive_seed(context.seed, {1}));
+    if (algorithm_ == Algorithm::rlmppi) {
+      // a new prior per episode: it may hold per-route state (the terrain it reads)
+      static_cast<MppiPlanner&>(*dense_).set_policy(
+          make_rollout_prior(parameters_.get_string("prior"), parameters_.get_string("prior_checkpoint"), context));
+    }
   }
   if (use_sparse_guidance_) {
     sparse_->mutable_parameters().configure(extract(parameters_, "sparse_", sparse_->parameters()), name_);

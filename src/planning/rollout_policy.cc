@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <mutex>
+
+#include "offroad/error.h"
 
 #include "planning/planner.h"
 
@@ -29,6 +33,49 @@ Action PurePursuitPolicy::act(const ModelState& s) {
   const double speed_cap = std::sqrt(gains_.lateral_accel_limit / std::max(std::abs(curvature), 1e-6));
   const double speed = std::min(target_speed_, speed_cap);
   return {std::clamp(steer, -1.0, 1.0), std::clamp(gains_.speed_gain * (speed - s.speed), -1.0, 1.0)};
+}
+
+namespace {
+struct PriorRegistry {
+  std::mutex mutex;
+  std::map<std::string, RolloutPriorFactory> factories{
+      {"pursuit", [](const std::string&, const EpisodeContext&) { return std::make_shared<PurePursuitPolicy>(); }}};
+};
+PriorRegistry& priors() {
+  static PriorRegistry registry;
+  return registry;
+}
+}  // namespace
+
+void register_rollout_prior(const std::string& name, RolloutPriorFactory factory) {
+  PriorRegistry& r = priors();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  r.factories[name] = std::move(factory);
+}
+
+std::vector<std::string> rollout_prior_names() {
+  PriorRegistry& r = priors();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  std::vector<std::string> names;
+  for (const auto& [name, factory] : r.factories) names.push_back(name);
+  return names;
+}
+
+std::shared_ptr<RolloutPolicy> make_rollout_prior(const std::string& name, const std::string& checkpoint,
+                                                  const EpisodeContext& context) {
+  RolloutPriorFactory factory;
+  {
+    PriorRegistry& r = priors();
+    std::lock_guard<std::mutex> lock(r.mutex);
+    const auto it = r.factories.find(name);
+    if (it == r.factories.end()) {
+      std::string known;
+      for (const auto& [n, f] : r.factories) known += (known.empty() ? "" : ", ") + n;
+      throw InputError("parameter \"prior\": unknown rollout prior \"" + name + "\" (known: " + known + ")");
+    }
+    factory = it->second;
+  }
+  return factory(checkpoint, context);
 }
 
 std::vector<Action> roll_out_policy(RolloutPolicy& policy, const PlanningModel& model, const ModelState& start,

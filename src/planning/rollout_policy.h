@@ -5,8 +5,12 @@
 // the learning code plugs a trained teacher in by deriving from RolloutPolicy.
 #pragma once
 
+#include <functional>
+#include <memory>
+#include <string>
 #include <vector>
 
+#include "offroad/controller.h"
 #include "offroad/geometry.h"
 #include "offroad/observation.h"
 #include "planning/planning_model.h"
@@ -45,6 +49,20 @@ class PurePursuitPolicy : public RolloutPolicy {
   Polyline path_;
   double progress_ = 0, target_speed_ = 0, wheelbase_ = 1, max_steer_ = 1;
 };
+
+/// The priors RL+MPPI can be given by name (the controllers' `prior` parameter). "pursuit" (the
+/// PurePursuitPolicy) is built in; the learning area adds "teacher" (the trained privileged policy),
+/// so planning does not depend on learning. A factory gets the checkpoint named by the controller's
+/// `prior_checkpoint` parameter (empty: the prior's default) and the episode's context; it throws
+/// InputError for a checkpoint it cannot use.
+using RolloutPriorFactory =
+    std::function<std::shared_ptr<RolloutPolicy>(const std::string& checkpoint, const EpisodeContext& context)>;
+/// Adds or replaces a prior (thread-safe).
+void register_rollout_prior(const std::string& name, RolloutPriorFactory factory);
+/// A new prior; InputError naming `name` and the known priors if there is no such prior.
+std::shared_ptr<RolloutPolicy> make_rollout_prior(const std::string& name, const std::string& checkpoint,
+                                                  const EpisodeContext& context);
+std::vector<std::string> rollout_prior_names();
 
 /// Rolls `policy` through `model` for `horizon` steps from `start` and returns its commands.
 std::vector<Action> roll_out_policy(RolloutPolicy& policy, const PlanningModel& model, const ModelState& start,

@@ -3,10 +3,14 @@
 #include <GL/osmesa.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
+#include <string_view>
 #include <thread>
+#include <unordered_map>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -16,17 +20,25 @@
 namespace offroad {
 namespace {
 
-// The thread's OSMesa context. MuJoCo draws into its own framebuffer objects (mjFB_OFFSCREEN), so
-// the buffer OSMesa needs to make the context current is never drawn into and can be tiny.
+// The thread's OSMesa context, alive until the thread exits. MuJoCo draws into its own framebuffer
+// objects (mjFB_OFFSCREEN), so the buffer OSMesa needs to make the context current is never drawn into
+// and can be tiny. Keeping one context per thread matters for speed too: llvmpipe compiles its shader
+// variants per context.
+class ThreadGlContext;
+// The calling thread's GL context if it has one (null before the first render and after thread exit).
+thread_local ThreadGlContext* current_thread_gl = nullptr;
+
 class ThreadGlContext {
  public:
-  ThreadGlContext() {
+  ThreadGlContext() : serial_(next_serial()) {
     // 24-bit depth and 8-bit stencil for the default framebuffer; MuJoCo's FBOs carry their own.
     context_ = OSMesaCreateContextExt(OSMESA_RGBA, 24, 8, 0, nullptr);
     if (!context_) throw std::runtime_error("OSMesa: cannot create an off-screen OpenGL context");
     buffer_.assign(4 * kSide * kSide, 0);
+    current_thread_gl = this;
   }
   ~ThreadGlContext() {
+    current_thread_gl = nullptr;
     if (OSMesaGetCurrentContext() == context_) OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);
     OSMesaDestroyContext(context_);
   }
@@ -38,9 +50,16 @@ class ThreadGlContext {
     if (!OSMesaMakeCurrent(context_, buffer_.data(), GL_UNSIGNED_BYTE, kSide, kSide))
       throw std::runtime_error("OSMesa: cannot make the off-screen OpenGL context current");
   }
+  /// Unique over the process's lifetime (thread ids are reused, GL contexts must not be confused).
+  uint64_t serial() const { return serial_; }
 
  private:
+  static uint64_t next_serial() {
+    static std::atomic<uint64_t> counter{0};
+    return ++counter;
+  }
   static constexpr int kSide = 16;
+  uint64_t serial_;
   OSMesaContext context_ = nullptr;
   std::vector<unsigned char> buffer_;
 };
@@ -84,16 +103,21 @@ constexpr double kChaseLookHeight = 1.0;      // metres above the chassis origin
 constexpr double kChaseYawTimeConstant = 0.6; // seconds; smooths heading changes
 constexpr double kTopViewSpan = 60.0;         // metres of ground across the image height
 
-// One mjrContext: the GL objects of a model at a fixed offscreen size and quality.
+// One mjrContext: the GL objects of a model at a fixed offscreen size and quality, on the GL context
+// of the thread that made it.
 struct GlModelContext {
   mjrContext context;
   int width = 0, height = 0;
   bool made = false;
+  uint64_t gl_serial = 0;  // ThreadGlContext::serial() of the context the GL objects live in
 
   GlModelContext() { mjr_defaultContext(&context); }
+  ~GlModelContext() { free(); }
+  GlModelContext(const GlModelContext&) = delete;
+  GlModelContext& operator=(const GlModelContext&) = delete;
 
   // (Re)creates the context when it does not yet cover width x height. `model_copy` is a shallow
-  // copy of the model with the quality fields this context wants.
+  // copy of the model with the quality fields and heightfields this context wants.
   void ensure(const mjModel& model_copy, int w, int h) {
     if (made && w <= width && h <= height) return;
     free();
@@ -101,17 +125,113 @@ struct GlModelContext {
     sized.vis.global.offwidth = width = std::max(w, width);
     sized.vis.global.offheight = height = std::max(h, height);
     std::lock_guard<std::mutex> lock(make_context_mutex());
+    gl_serial = thread_gl().serial();
     mjr_makeContext(&sized, &context, mjFONTSCALE_50);
     made = true;
     if (context.offWidth < width || context.offHeight < height)
       throw std::runtime_error("MuJoCo: the offscreen buffer could not be allocated at " +
                                std::to_string(width) + "x" + std::to_string(height));
   }
+  // GL objects can only be freed in the GL context that holds them; from any other thread (or after
+  // the owning thread exited, which destroyed them with its context) there is nothing to do.
   void free() {
-    if (made) mjr_freeContext(&context);
+    if (made && current_thread_gl && current_thread_gl->serial() == gl_serial) {
+      current_thread_gl->make_current();
+      mjr_freeContext(&context);
+    }
     made = false;
   }
 };
+
+// The bytes mjr_makeContext reads from a model, hashed: two models with the same fingerprint get
+// identical GL objects, so they can share one mjrContext. The offscreen size is left out (contexts
+// grow on demand). nullopt for models with skins (uploaded from per-step state; not shared).
+std::optional<uint64_t> context_fingerprint(const mjModel& m) {
+  if (m.nskin > 0) return std::nullopt;
+  uint64_t h = 0x6f66662d726f6164ULL;
+  auto mix = [&h](uint64_t v) {
+    h ^= v + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
+  };
+  auto bytes = [&mix](const void* p, size_t n) {
+    mix(n);
+    if (n > 0) mix(std::hash<std::string_view>{}(std::string_view(static_cast<const char*>(p), n)));
+  };
+  mjVisual vis = m.vis;
+  vis.global.offwidth = vis.global.offheight = 0;
+  bytes(&vis, sizeof vis);
+  bytes(&m.stat, sizeof m.stat);
+  const int counts[] = {m.nmesh, m.nmeshvert, m.nmeshtexvert, m.nmeshface, m.nmeshgraph, m.nhfield, m.ntex};
+  bytes(counts, sizeof counts);
+  bytes(m.mesh_vertadr, sizeof(int) * m.nmesh);
+  bytes(m.mesh_vertnum, sizeof(int) * m.nmesh);
+  bytes(m.mesh_texcoordadr, sizeof(int) * m.nmesh);
+  bytes(m.mesh_faceadr, sizeof(int) * m.nmesh);
+  bytes(m.mesh_facenum, sizeof(int) * m.nmesh);
+  bytes(m.mesh_graphadr, sizeof(int) * m.nmesh);
+  bytes(m.mesh_vert, sizeof(float) * 3 * m.nmeshvert);
+  bytes(m.mesh_normal, sizeof(float) * 3 * m.nmeshvert);
+  bytes(m.mesh_texcoord, sizeof(float) * 2 * m.nmeshtexvert);
+  bytes(m.mesh_face, sizeof(int) * 3 * m.nmeshface);
+  bytes(m.mesh_graph, sizeof(int) * m.nmeshgraph);
+  for (int i = 0; i < m.nhfield; ++i) {
+    bytes(m.hfield_size + 4 * i, 4 * sizeof(mjtNum));
+    const int dims[2] = {m.hfield_nrow[i], m.hfield_ncol[i]};
+    bytes(dims, sizeof dims);
+    bytes(m.hfield_data + m.hfield_adr[i], sizeof(float) * dims[0] * dims[1]);
+  }
+  bytes(m.tex_type, sizeof(int) * m.ntex);
+  bytes(m.tex_height, sizeof(int) * m.ntex);
+  bytes(m.tex_width, sizeof(int) * m.ntex);
+  bytes(m.tex_adr, sizeof(int) * m.ntex);
+  bytes(m.tex_rgb, m.ntexdata);
+  return h;
+}
+
+// Most contexts a thread keeps for Renderers that no longer use them (~60 terrains in training, two
+// contexts at most per model; a 64 x 64 observation context of a terrain holds a few MB).
+constexpr size_t kMaxIdleContexts = 96;
+
+// The thread's mjrContexts by model fingerprint. A Renderer for a model that was rendered before on
+// this thread (e.g. a World rebuilt on a terrain it drove before) reuses its GL objects instead of
+// uploading the meshes, heightfields and textures again: mjr_makeContext is most of the cost of a
+// Renderer on a large terrain.
+class ContextCache {
+ public:
+  std::shared_ptr<GlModelContext> get(uint64_t key) {
+    auto [it, inserted] = entries_.try_emplace(key);
+    if (inserted) it->second.context = std::make_shared<GlModelContext>();
+    it->second.last_use = ++clock_;
+    if (inserted) evict();
+    return it->second.context;
+  }
+
+ private:
+  // Drops the least recently used contexts that no Renderer holds, beyond kMaxIdleContexts.
+  void evict() {
+    size_t idle = 0;
+    for (const auto& [key, e] : entries_) idle += e.context.use_count() == 1;
+    while (idle > kMaxIdleContexts) {
+      auto oldest = entries_.end();
+      for (auto it = entries_.begin(); it != entries_.end(); ++it)
+        if (it->second.context.use_count() == 1 && (oldest == entries_.end() || it->second.last_use < oldest->second.last_use))
+          oldest = it;
+      entries_.erase(oldest);
+      --idle;
+    }
+  }
+  struct Entry {
+    std::shared_ptr<GlModelContext> context;
+    uint64_t last_use = 0;
+  };
+  std::unordered_map<uint64_t, Entry> entries_;
+  uint64_t clock_ = 0;
+};
+
+ContextCache& thread_contexts() {
+  thread_gl();  // constructed first, so the cache (and its GL objects) is destroyed before it
+  thread_local ContextCache cache;
+  return cache;
+}
 
 // Removes scene geoms that lie entirely outside the camera's view frustum; MuJoCo 2.2.2 draws every
 // geom in the scene, and a few dozen finely tessellated boulders behind the camera otherwise cost as
@@ -211,16 +331,45 @@ struct Renderer::Impl {
   mjvOption observation_option;
   mjvOption video_option;
   mjtByte video_flags[mjNRNDFLAG];
-  mjModel observation_model;  // shallow copies carrying the per-context quality settings
+  // Shallow copies of the model for mjr_makeContext, carrying the per-context quality settings, and
+  // heightfield sizes in which a heightfield no drawn geom uses (the 257 x 257 collision terrain in
+  // group 3) is a 2 x 2 stand-in: uploading it was most of the cost of a context.
+  mjModel observation_model;
   mjModel video_model;
-  GlModelContext observation_context;
-  GlModelContext video_context;
+  std::vector<int> upload_nrow, upload_ncol;
+  // The GL objects: from the thread's cache, or private once a heightfield was refreshed (the
+  // model's content then no longer matches the fingerprint others would look it up by).
+  struct Slot {
+    std::shared_ptr<GlModelContext> context;
+    bool shared = false;
+    uint64_t key = 0;  // the fingerprint it is cached under, when shared
+  };
+  Slot observation_slot, video_slot;
   int chassis_body = -1;
   // chase-camera smoothing state
   bool chase_valid = false;
   double chase_time = 0, chase_azimuth = 0;
   std::vector<float> depth_buffer;
   std::vector<unsigned char> rgb_buffer;
+
+  // The context of `slot`, looked up in the thread's cache at first use, covering width x height.
+  GlModelContext& context(Slot& slot, const mjModel& upload_model, int width, int height) {
+    const GlModelContext* c = slot.context.get();
+    if (c && slot.shared && c->made && (width > c->width || height > c->height) &&
+        context_fingerprint(upload_model) != slot.key) {
+      // growing remakes the GL objects from the model, whose heightfields changed without a
+      // refresh: that content must not go into the cache under the old fingerprint
+      slot = Slot{std::make_shared<GlModelContext>(), false, 0};
+    }
+    if (!slot.context) {
+      const std::optional<uint64_t> key = context_fingerprint(upload_model);
+      slot.shared = key.has_value();
+      slot.key = key.value_or(0);
+      slot.context = key ? thread_contexts().get(*key) : std::make_shared<GlModelContext>();
+    }
+    slot.context->ensure(upload_model, width, height);
+    return *slot.context;
+  }
 
   void check_thread() const {
     if (std::this_thread::get_id() != owner)
@@ -329,9 +478,9 @@ struct Renderer::Impl {
     if (!lights) scene.nlight = 0;
     for (int k = 0; k < scene.nlight; ++k) scene.lights[k].castshadow = 0;
     cull_to_frustum(scene, static_cast<double>(width) / height, 0.0);
-    observation_context.ensure(observation_model, width, height);
-    mjr_setBuffer(mjFB_OFFSCREEN, &observation_context.context);
-    mjr_render(mjrRect{0, 0, width, height}, &scene, &observation_context.context);
+    GlModelContext& gl = context(observation_slot, observation_model, width, height);
+    mjr_setBuffer(mjFB_OFFSCREEN, &gl.context);
+    mjr_render(mjrRect{0, 0, width, height}, &scene, &gl.context);
   }
 };
 
@@ -378,6 +527,24 @@ Renderer::Renderer(const mjModel* model, int max_width, int max_height) : impl_(
   r.video_model = *model;
   r.video_model.vis.quality.shadowsize = std::min(model->vis.quality.shadowsize, kVideoShadowSize);
   r.video_model.vis.quality.offsamples = kVideoSamples;
+  // A geom is drawn when its group is on in either option (MuJoCo clamps the group into range).
+  std::vector<char> drawn(model->nhfield, 0);
+  for (int g = 0; g < model->ngeom; ++g) {
+    if (model->geom_type[g] != mjGEOM_HFIELD || model->geom_dataid[g] < 0) continue;
+    const int group = std::clamp(model->geom_group[g], 0, mjNGROUP - 1);
+    if (r.observation_option.geomgroup[group] || r.video_option.geomgroup[group]) drawn[model->geom_dataid[g]] = 1;
+  }
+  r.upload_nrow.assign(model->hfield_nrow, model->hfield_nrow + model->nhfield);
+  r.upload_ncol.assign(model->hfield_ncol, model->hfield_ncol + model->nhfield);
+  for (int i = 0; i < model->nhfield; ++i) {
+    if (drawn[i]) continue;
+    r.upload_nrow[i] = std::min(r.upload_nrow[i], 2);  // its own first values: in range of hfield_data
+    r.upload_ncol[i] = std::min(r.upload_ncol[i], 2);
+  }
+  for (mjModel* copy : {&r.observation_model, &r.video_model}) {
+    copy->hfield_nrow = r.upload_nrow.data();
+    copy->hfield_ncol = r.upload_ncol.data();
+  }
 
   thread_gl();
 }
@@ -385,15 +552,10 @@ Renderer::Renderer(const mjModel* model, int max_width, int max_height) : impl_(
 Renderer::~Renderer() {
   if (!impl_) return;
   Impl& r = *impl_;
-  // GL objects belong to the creating thread's context; on another thread they cannot be freed.
-  if (std::this_thread::get_id() == r.owner) {
-    try {
-      thread_gl();
-      r.observation_context.free();
-      r.video_context.free();
-    } catch (const std::exception&) {
-    }
-  }
+  // Shared contexts stay in the thread's cache; a private one is freed with its last reference
+  // (GlModelContext::free skips GL objects of another thread's context).
+  r.observation_slot.context.reset();
+  r.video_slot.context.reset();
   mjv_freeScene(&r.scene);
 }
 
@@ -404,8 +566,17 @@ void Renderer::refresh_heightfield(int hfield_id) {
     throw InputError("heightfield id " + std::to_string(hfield_id) + " is not in the model (it has " +
                      std::to_string(r.model->nhfield) + ")");
   thread_gl();
-  for (GlModelContext* c : {&r.observation_context, &r.video_context})
-    if (c->made) mjr_uploadHField(r.model, &c->context, hfield_id);
+  for (auto [slot, upload_model] : {std::pair{&r.observation_slot, &r.observation_model},
+                                    std::pair{&r.video_slot, &r.video_model}}) {
+    if (!slot->context) continue;
+    if (slot->shared) {
+      // Other Renderers may hold the cached context: this one gets its own, made from the changed
+      // model at the next render.
+      *slot = Impl::Slot{std::make_shared<GlModelContext>(), false, 0};
+    } else if (slot->context->made) {
+      mjr_uploadHField(upload_model, &slot->context->context, hfield_id);
+    }
+  }
 }
 
 Image Renderer::depth(const mjData* data, int width, int height, const std::string& camera) {
@@ -417,7 +588,7 @@ Image Renderer::depth(const mjData* data, int width, int height, const std::stri
   const size_t n = static_cast<size_t>(width) * height;
   r.depth_buffer.resize(n);
   mjr_readPixels(nullptr, r.depth_buffer.data(), mjrRect{0, 0, width, height},
-                 &r.observation_context.context);
+                 &r.observation_slot.context->context);
 
   // invert the perspective depth mapping with the planes the scene was rendered with
   const double z_near = r.scene.camera[0].frustum_near;
@@ -445,7 +616,7 @@ Image Renderer::rgb(const mjData* data, int width, int height, const std::string
   const size_t n = static_cast<size_t>(width) * height;
   r.rgb_buffer.resize(3 * n);
   mjr_readPixels(r.rgb_buffer.data(), nullptr, mjrRect{0, 0, width, height},
-                 &r.observation_context.context);
+                 &r.observation_slot.context->context);
   Image image;
   image.width = width;
   image.height = height;
@@ -484,14 +655,14 @@ cv::Mat Renderer::frame(const mjData* data, int width, int height, const std::st
   cull_to_frustum(r.scene, static_cast<double>(width) / height, kShadowMargin);
   if (markers) add_markers(r.scene, *markers);
 
-  r.video_context.ensure(r.video_model, width, height);
-  r.video_context.context.shadowClip = static_cast<float>(kVideoShadowRadius);
+  GlModelContext& gl = r.context(r.video_slot, r.video_model, width, height);
+  gl.context.shadowClip = static_cast<float>(kVideoShadowRadius);
   r.centre_shadows(view);
-  mjr_setBuffer(mjFB_OFFSCREEN, &r.video_context.context);
+  mjr_setBuffer(mjFB_OFFSCREEN, &gl.context);
   const mjrRect viewport{0, 0, width, height};
-  mjr_render(viewport, &r.scene, &r.video_context.context);
+  mjr_render(viewport, &r.scene, &gl.context);
   cv::Mat image(height, width, CV_8UC3);
-  mjr_readPixels(image.data, nullptr, viewport, &r.video_context.context);
+  mjr_readPixels(image.data, nullptr, viewport, &gl.context);
   cv::flip(image, image, 0);
   cv::cvtColor(image, image, cv::COLOR_RGB2BGR);
   return image;

@@ -11,6 +11,7 @@
 
 #include "core/paths.h"
 #include "offroad/error.h"
+#include "terrain/height_patch.h"
 
 namespace offroad {
 
@@ -645,29 +646,9 @@ Observation World::observe(const ObservationSpec& spec) const {
     obs.route_ahead = im.path.resample(progress_, spec.route_spacing, spec.route_points);
     for (Vec2& p : obs.route_ahead) p = yaw_frame.to_local(p);
   }
-  if (spec.height_patch) {
-    const int n = std::max(spec.height_patch_size, 0);
-    const double res = spec.height_patch_resolution;
-    const double half = 0.5 * (n - 1) * res;
-    // only obstacles whose footprint can reach the patch are tested per sample
-    std::vector<const Obstacle*> near;
-    for (const Obstacle& o : terrain_->obstacles)
-      if (o.footprint_distance(yaw_frame.x, yaw_frame.y) < half * M_SQRT2 + res) near.push_back(&o);
-    HeightPatch& patch = obs.height_patch;
-    patch.size = n;
-    patch.resolution = res;
-    patch.heights.resize(static_cast<size_t>(n) * n);
-    const Heightmap& hm = terrain_->heightmap;
-    for (int i = 0; i < n; ++i) {
-      for (int j = 0; j < n; ++j) {
-        const Vec2 w = yaw_frame.to_world({i * res - half, j * res - half});
-        double h = hm.height(w.x, w.y);
-        for (const Obstacle* o : near)
-          if (o->footprint_distance(w.x, w.y) <= 0) h = std::max(h, o->top());
-        patch.heights[static_cast<size_t>(i) * n + j] = static_cast<float>(h - obs.state.z);
-      }
-    }
-  }
+  if (spec.height_patch)
+    obs.height_patch = sample_height_patch(*terrain_, yaw_frame, obs.state.z, spec.height_patch_size,
+                                           spec.height_patch_resolution);
   return obs;
 }
 

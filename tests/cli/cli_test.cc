@@ -2,46 +2,19 @@
 // result file left behind.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
+#include "command.h"
+
 namespace {
 
 namespace fs = std::filesystem;
-
-struct CommandResult {
-  int code = -1;
-  std::string output;
-};
-
-CommandResult run(const std::string& args, const std::string& env = "") {
-  const std::string cmd = env + (env.empty() ? "" : " ") + OFFROAD_BINARY + std::string(" ") + args + " 2>&1";
-  CommandResult r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), buf.size(), pipe)) r.output += buf.data();
-  const int status = pclose(pipe);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-fs::path temp_dir(const std::string& name) {
-  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
-void expect_input_error(const CommandResult& r, const std::string& needle) {
-  EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("offroad: error:"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find(needle), std::string::npos) << "expected \"" << needle << "\" in: " << r.output;
-}
+using offroad::test::CommandResult;
+using offroad::test::expect_input_error;
+using offroad::test::run;
+using offroad::test::temp_dir;
 
 TEST(Cli, UnknownControllerSuiteAndIndex) {
   expect_input_error(run("eval --controller nosuch --suite hybrid"), "unknown controller \"nosuch\"");

@@ -63,6 +63,79 @@ TEST(DrivingEnv, ObservationsHaveTheDeclaredLayout) {
   EXPECT_GT(contrast, 0.0f) << "the stacked frames differ once the vehicle moves";
 }
 
+// Everything an episode's first steps give the learner, flattened: observations and rewards.
+std::vector<float> episode_start(DrivingEnv& env, uint64_t seed) {
+  EnvObservation obs = env.reset(seed);
+  std::vector<float> out;
+  auto record = [&out](const EnvObservation& o) {
+    for (const auto* part : {&o.vector, &o.image, &o.privileged}) out.insert(out.end(), part->begin(), part->end());
+  };
+  record(obs);
+  for (int t = 0; t < 6; ++t) {
+    EnvStep step = env.step({0.3f, 0.6f});
+    record(step.observation);
+    out.push_back(static_cast<float>(step.reward));
+  }
+  return out;
+}
+
+TEST(DrivingEnv, AnEpisodeOnAKeptWorldIsTheSameAsOnAFreshOne) {
+  // Two routes on two terrains. Going back to the first route takes its World back from the env's
+  // pool and this thread's GL objects for its terrain from the render cache; a fresh env builds a
+  // new World.
+  const auto routes =
+      std::make_shared<const std::vector<DrivingRoute>>(random_routes("flat", 2, 2, short_routes(), 43));
+  ASSERT_NE((*routes)[0].terrain, (*routes)[1].terrain);
+  DrivingEnvConfig config;
+  config.observation = DrivingObservationKind::student;
+  config.privileged_teacher = true;
+  config.inputs.sparse_source = SparseSource::reference;
+  config.inputs.dense_source = DenseSource::reference;
+  DrivingEnv env(routes, config);
+  uint64_t seed_of[2] = {0, 0};
+  bool found[2] = {false, false};
+  for (uint64_t seed = 1; seed < 64 && !(found[0] && found[1]); ++seed) {
+    env.reset(seed);
+    if (!found[env.route_index()]) seed_of[env.route_index()] = seed;
+    found[env.route_index()] = true;
+  }
+  ASSERT_TRUE(found[0] && found[1]);
+
+  const std::vector<float> first = episode_start(env, seed_of[0]);
+  const World* kept = env.world();
+  const std::vector<float> other = episode_start(env, seed_of[1]);
+  const std::vector<float> again = episode_start(env, seed_of[0]);
+  EXPECT_EQ(env.world(), kept);
+  DrivingEnv fresh(routes, config);
+  const std::vector<float> baseline = episode_start(fresh, seed_of[0]);
+  EXPECT_EQ(again, first);
+  EXPECT_EQ(baseline, first);
+  EXPECT_NE(other, first);
+}
+
+TEST(WorldPool, KeepsTheMostRecentlyGivenWorldsPerRoute) {
+  const auto routes = flat_routes(4);
+  WorldPool pool(2);
+  EXPECT_FALSE(pool.take(0).world);
+  auto build = [&](int index) {
+    const DrivingRoute& r = (*routes)[index];
+    return WorldPool::Lease{std::make_unique<World>(r.route, r.terrain), pool.next_serial()};
+  };
+  WorldPool::Lease a = build(0), b = build(1), c = build(1);
+  EXPECT_NE(a.serial, b.serial);
+  const World* b_world = b.world.get();
+  const uint64_t b_serial = b.serial;
+  pool.give(0, std::move(a));
+  pool.give(1, std::move(b));
+  pool.give(1, std::move(c));  // beyond max_idle: route 0's World, given first, is dropped
+  EXPECT_FALSE(pool.take(0).world);
+  EXPECT_TRUE(pool.take(1).world);
+  WorldPool::Lease again = pool.take(1);
+  EXPECT_EQ(again.world.get(), b_world);
+  EXPECT_EQ(again.serial, b_serial);
+  EXPECT_FALSE(pool.take(1).world);
+}
+
 TEST(DrivingEnv, RewardsProgressAndEndsEpisodes) {
   DrivingEnvConfig config;
   DrivingEnv env(flat_routes(4), config);

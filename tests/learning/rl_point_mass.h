@@ -75,6 +75,9 @@ inline std::unique_ptr<ThreadedVecEnv> make_point_mass_envs(int n, int horizon =
 class ScriptedPointMassTeacher : public TeacherPolicy {
  public:
   explicit ScriptedPointMassTeacher(double std = 0.3) : std_(std) {}
+  static double pd(const ObservationBatch& obs, int k, int j) {
+    return std::clamp(2.0 * obs.privileged(k, j) - 1.0 * obs.privileged(2 + k, j), -1.0, 1.0);
+  }
   Decision act(const ObservationBatch& obs, Rng& rng) override {
     const int n = obs.size();
     Decision d;
@@ -83,7 +86,7 @@ class ScriptedPointMassTeacher : public TeacherPolicy {
     for (int j = 0; j < n; ++j) {
       double lp = 0.0;
       for (int k = 0; k < 2; ++k) {
-        const double mean = std::clamp(2.0 * obs.privileged(k, j) - 1.0 * obs.privileged(2 + k, j), -1.0, 1.0);
+        const double mean = pd(obs, k, j);
         const double a = mean + std_ * rng.normal();
         d.actions(k, j) = float(a);
         const double z = (a - mean) / std_;
@@ -93,6 +96,12 @@ class ScriptedPointMassTeacher : public TeacherPolicy {
     }
     d.values = value(obs);
     return d;
+  }
+  nn::Matrix mean_action(const ObservationBatch& obs) override {
+    nn::Matrix m(2, obs.size());
+    for (int j = 0; j < obs.size(); ++j)
+      for (int k = 0; k < 2; ++k) m(k, j) = float(pd(obs, k, j));
+    return m;
   }
   nn::RowVector value(const ObservationBatch& obs) override {
     nn::RowVector v(obs.size());

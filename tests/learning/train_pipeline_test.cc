@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -100,6 +101,71 @@ TEST(TrainPipeline, TeacherThenTadpoThenEvaluation) {
   const std::string detail = refused["detail"];
   EXPECT_NE(detail.find("holds a teacher policy"), std::string::npos) << detail;
   EXPECT_NE(detail.find((teacher / "policy.ckpt").string()), std::string::npos) << detail;
+}
+
+// The cells of column `key` of a training.csv, one per row.
+std::vector<std::string> csv_column(const fs::path& file, const std::string& key) {
+  std::ifstream in(file);
+  std::string line, cell;
+  std::getline(in, line);
+  std::stringstream header(line);
+  int index = -1;
+  for (int k = 0; std::getline(header, cell, ','); ++k)
+    if (cell == key) index = k;
+  std::vector<std::string> out;
+  if (index < 0) return out;
+  while (std::getline(in, line)) {
+    std::stringstream cells(line + ",");  // so that a trailing empty cell is read
+    for (int k = 0; k <= index && std::getline(cells, cell, ','); ++k) {}
+    out.push_back(cell);
+  }
+  return out;
+}
+
+TEST(TrainPipeline, ImitationBaselinesTrainAndDriveFromTheirCheckpoints) {
+  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "train_pipeline_imitation";
+  fs::remove_all(dir);
+  const fs::path teacher = dir / "teacher" / "policy.ckpt";
+  const CommandResult t = run("train teacher --profile quick --seed 5 --out " + (dir / "teacher").string());
+  ASSERT_EQ(t.code, 0) << t.output;
+
+  struct Expect {
+    const char* method;
+    int rows;
+    const char* filled;  // a loss column the method has
+    const char* empty;   // one it has not
+  };
+  for (const Expect& m : {Expect{"ppo+bc", 2, "bc_loss", "tad_loss"}, Expect{"bc", 2, "bc_loss", "q_loss"},
+                          Expect{"dagger", 2, "bc_loss", "tad_loss"}, Expect{"iql", 2, "q_loss", "bc_loss"}}) {
+    SCOPED_TRACE(m.method);
+    const fs::path out = dir / m.method;
+    const CommandResult r = run(std::string("train ") + m.method + " --profile quick --seed 5 --out " + out.string() +
+                                " --teacher " + teacher.string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    for (const char* f : {"policy.ckpt", "training.csv", "learning_curve.png", "run.json"})
+      EXPECT_TRUE(fs::exists(out / f)) << f;
+    EXPECT_EQ(csv_rows(out / "training.csv"), m.rows);
+    for (const std::string& cell : csv_column(out / "training.csv", m.filled)) EXPECT_FALSE(cell.empty()) << m.filled;
+    for (const std::string& cell : csv_column(out / "training.csv", m.empty)) EXPECT_TRUE(cell.empty()) << m.empty;
+    const nlohmann::json info = nlohmann::json::parse(std::ifstream(out / "run.json"));
+    EXPECT_EQ(info["method"], m.method);
+    EXPECT_EQ(info["teacher_checkpoint"], teacher.string());
+    if (std::string(m.method) != "dagger") {
+      EXPECT_EQ(info["teacher_buffer_steps"], 128) << "4 envs x 32 steps";
+    }
+
+    const std::string config = "'{\"checkpoint\": \"" + (out / "policy.ckpt").string() + "\"}'";
+    const CommandResult e = run(std::string("eval --controller ") + m.method + " --suite hybrid --routes 1 --config " +
+                                config + " --out " + (out / "eval").string());
+    ASSERT_EQ(e.code, 0) << e.output;
+    std::ifstream episodes(out / "eval" / "episodes.jsonl");
+    std::string line;
+    ASSERT_TRUE(std::getline(episodes, line));
+    const nlohmann::json record = nlohmann::json::parse(line);
+    EXPECT_EQ(record["controller"], m.method);
+    EXPECT_GT(record["decisions"].get<int>(), 1) << "the student drove";
+    EXPECT_NE(record["outcome"], "controller_error") << record.dump();
+  }
 }
 
 TEST(TrainPipeline, BadInputNamesTheCulprit) {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <thread>
 
 #include "offroad/error.h"
@@ -201,6 +202,114 @@ TEST(Renderer, HeightfieldChangesShowAfterRefresh) {
   renderer.refresh_heightfield(0);
   EXPECT_NEAR(at(renderer.depth(data.get(), 32, 32), 16, 16), 6.0, 0.15);
   EXPECT_THROW(renderer.refresh_heightfield(1), InputError);
+}
+
+// A terrain like a World's: a coarse visual heightfield in group 0 and a fine collision heightfield in
+// group 3 that is a 3 m plateau (it would hide the visual one if it were drawn), seen from a camera
+// 4 m up looking 25 degrees down along +x.
+constexpr const char* kTerrainScene = R"(
+<mujoco>
+  <asset>
+    <hfield name="terrain_collision" nrow="129" ncol="129" size="10 10 3 0.5"/>
+    <hfield name="terrain_visual" nrow="33" ncol="33" size="10 10 3 0.5"/>
+  </asset>
+  <worldbody>
+    <body name="collision_terrain">
+      <geom type="hfield" hfield="terrain_collision" group="3" contype="0" conaffinity="0"/>
+    </body>
+    <geom type="hfield" hfield="terrain_visual" group="0" contype="0" conaffinity="0"/>
+    <camera name="onboard" pos="-9 0 4" xyaxes="0 -1 0 0.42261826 0 0.90630779" fovy="60"/>
+  </worldbody>
+</mujoco>)";
+
+// Rolling ground of amplitude `bump` (in the field's normalised [0, 1] elevation) in the visual
+// heightfield; the collision heightfield is all at its top.
+void shape_terrain(mjModel* m, double bump) {
+  for (int i = 0; i < m->hfield_nrow[0] * m->hfield_ncol[0]; ++i) m->hfield_data[m->hfield_adr[0] + i] = 1.0f;
+  const int n = m->hfield_nrow[1];
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c)
+      m->hfield_data[m->hfield_adr[1] + r * n + c] =
+          static_cast<float>(0.3 + bump * std::sin(0.5 * c) * std::cos(0.3 * r));
+}
+
+// Compares `depth` with the optical-axis distance mj_ray finds to the visual terrain through each
+// pixel's centre (mj_ray tests heightfields whatever their group: the collision one is excluded by
+// its body). A pixel agrees when both miss (the image reading beyond 30 m) or both hit within
+// 3% (the renderer and mj_ray split grid cells into triangles their own way).
+struct RayComparison {
+  double agreeing = 0;  ///< fraction of all pixels
+  double hitting = 0;   ///< fraction whose ray hits the terrain
+};
+RayComparison compare_with_rays(const mjModel* m, const mjData* d, const Image& depth) {
+  const int cam = mj_name2id(m, mjOBJ_CAMERA, "onboard");
+  const double t = std::tan(0.5 * m->cam_fovy[cam] * M_PI / 180.0);
+  const mjtNum* R = d->cam_xmat + 9 * cam;
+  const mjtByte groups[mjNGROUP] = {1, 0, 0, 0, 0, 0};
+  const int collision_body = mj_name2id(m, mjOBJ_BODY, "collision_terrain");
+  int agree = 0, hit = 0;
+  for (int row = 0; row < depth.height; ++row) {
+    for (int col = 0; col < depth.width; ++col) {
+      // camera frame: x right, y up, looking along -z; with a unit z component mj_ray's distance is
+      // the optical-axis depth
+      const double xc = (2.0 * (col + 0.5) / depth.width - 1.0) * t * depth.width / depth.height;
+      const double yc = (1.0 - 2.0 * (row + 0.5) / depth.height) * t;
+      mjtNum vec[3];
+      for (int k = 0; k < 3; ++k) vec[k] = R[3 * k] * xc + R[3 * k + 1] * yc - R[3 * k + 2];
+      int geom = -1;
+      const double ray = mj_ray(m, d, d->cam_xpos + 3 * cam, vec, groups, 1, collision_body, &geom);
+      const double pixel = at(depth, row, col);
+      hit += ray >= 0;
+      agree += ray < 0 ? pixel > 30.0 : std::abs(pixel - ray) < 0.03 * ray;
+    }
+  }
+  const double n = static_cast<double>(depth.width) * depth.height;
+  return {agree / n, hit / n};
+}
+
+TEST(Renderer, HeightfieldTerrainDepthMatchesRayCasts) {
+  // the collision heightfield is uploaded as a stand-in: the image must still be the visual terrain
+  auto model = load_model(kTerrainScene);
+  shape_terrain(model.get(), 0.25);
+  auto data = make_data(model.get());
+  Renderer renderer(model.get(), 64, 64);
+  const Image depth = renderer.depth(data.get(), 64, 64);
+  const RayComparison rays = compare_with_rays(model.get(), data.get(), depth);
+  EXPECT_GT(rays.hitting, 0.5);
+  EXPECT_GT(rays.agreeing, 0.97);  // only pixels at the far edge's silhouette may differ
+  EXPECT_LT(at(depth, 63, 32), 4.0);  // the bottom rows see ground a few metres ahead
+}
+
+TEST(Renderer, RenderersShareGlObjectsOnlyForEqualModels) {
+  // Renderers on this thread reuse the GL objects of an equal model rendered before; a model with
+  // other terrain, or one whose heightfield was refreshed, must never get another's images.
+  auto first = load_model(kTerrainScene);
+  auto twin = load_model(kTerrainScene);
+  auto other = load_model(kTerrainScene);
+  shape_terrain(first.get(), 0.25);
+  shape_terrain(twin.get(), 0.25);
+  shape_terrain(other.get(), -0.2);
+  auto data = make_data(first.get());
+  Renderer a(first.get(), 64, 64);
+  const Image a_depth = a.depth(data.get(), 64, 64);
+  {
+    Renderer b(twin.get(), 64, 64);
+    EXPECT_EQ(b.depth(data.get(), 64, 64).data, a_depth.data);
+  }
+  Renderer c(other.get(), 64, 64);
+  const Image c_depth = c.depth(data.get(), 64, 64);
+  EXPECT_NE(c_depth.data, a_depth.data);
+  EXPECT_GT(compare_with_rays(other.get(), data.get(), c_depth).agreeing, 0.97);
+
+  // refreshing a's heightfield changes a's images only, not those of a Renderer on its twin
+  Renderer b(twin.get(), 64, 64);
+  shape_terrain(first.get(), -0.2);
+  a.refresh_heightfield(1);
+  EXPECT_EQ(a.depth(data.get(), 64, 64).data, c_depth.data);
+  EXPECT_EQ(b.depth(data.get(), 64, 64).data, a_depth.data);
+  // and a new Renderer on the changed model shows the change
+  Renderer a2(first.get(), 64, 64);
+  EXPECT_EQ(a2.depth(data.get(), 64, 64).data, c_depth.data);
 }
 
 TEST(Renderer, ChaseAndTopViewsCentreTheChassis) {

@@ -1,0 +1,140 @@
+// The SAC rows end to end through the command line: a quick teacher, then `offroad train sac` and
+// `offroad train sac+teacher` (quick profile), then each student evaluated on one route as its
+// controller.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CommandResult {
+  int code = -1;
+  std::string output;
+};
+
+CommandResult run(const std::string& args) {
+  const std::string cmd = std::string(OFFROAD_BINARY) + " " + args + " 2>&1";
+  CommandResult r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  while (fgets(buf.data(), buf.size(), pipe)) r.output += buf.data();
+  const int status = pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> cells;
+  std::stringstream in(line);
+  for (std::string cell; std::getline(in, cell, ',');) cells.push_back(cell);
+  if (!line.empty() && line.back() == ',') cells.push_back("");
+  return cells;
+}
+
+// The CSV as rows of column name -> cell.
+std::vector<std::map<std::string, std::string>> read_csv(const fs::path& file) {
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);
+  const std::vector<std::string> header = split(line);
+  std::vector<std::map<std::string, std::string>> rows;
+  while (std::getline(in, line)) {
+    const std::vector<std::string> cells = split(line);
+    EXPECT_EQ(cells.size(), header.size()) << line;
+    std::map<std::string, std::string> row;
+    for (size_t k = 0; k < header.size() && k < cells.size(); ++k) row[header[k]] = cells[k];
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+void expect_drives(const std::string& controller, const fs::path& checkpoint, const fs::path& out) {
+  const std::string config = "'{\"checkpoint\": \"" + checkpoint.string() + "\"}'";
+  const CommandResult e =
+      run("eval --controller " + controller + " --suite hybrid --routes 1 --config " + config + " --out " + out.string());
+  ASSERT_EQ(e.code, 0) << e.output;
+  std::ifstream episodes(out / "episodes.jsonl");
+  std::string line;
+  ASSERT_TRUE(std::getline(episodes, line)) << e.output;
+  const nlohmann::json record = nlohmann::json::parse(line);
+  EXPECT_EQ(record["controller"], controller);
+  EXPECT_GT(record["decisions"].get<int>(), 1) << "the student drove (no controller error at reset)";
+  EXPECT_NE(record["outcome"], "controller_error") << record.dump();
+}
+
+TEST(SacPipeline, QuickSacAndSacTeacherTrainAndDrive) {
+  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "sac_pipeline";
+  fs::remove_all(dir);
+  const fs::path teacher = dir / "teacher", sac = dir / "sac", sac_teacher = dir / "sac_teacher";
+  const CommandResult t = run("train teacher --profile quick --seed 4 --out " + teacher.string());
+  ASSERT_EQ(t.code, 0) << t.output;
+
+  const CommandResult s = run("train sac --profile quick --seed 4 --out " + sac.string());
+  ASSERT_EQ(s.code, 0) << s.output;
+  EXPECT_NE(s.output.find("steps/s"), std::string::npos) << s.output;
+  EXPECT_NE(s.output.find("0 frozen teacher transitions"), std::string::npos) << s.output;
+  for (const char* f : {"policy.ckpt", "training.csv", "learning_curve.png", "run.json"})
+    EXPECT_TRUE(fs::exists(sac / f)) << f;
+  const auto sac_rows = read_csv(sac / "training.csv");
+  ASSERT_EQ(sac_rows.size(), 2u);
+  EXPECT_FALSE(sac_rows.back().at("q_loss").empty()) << "updates ran in the second iteration";
+  EXPECT_FALSE(sac_rows.back().at("alpha").empty());
+  EXPECT_TRUE(sac_rows.back().at("teacher_sample_fraction").empty()) << "no teacher data in plain sac";
+  EXPECT_EQ(std::stoi(sac_rows.back().at("env_steps")), 256);
+  const nlohmann::json sac_run = nlohmann::json::parse(std::ifstream(sac / "run.json"));
+  EXPECT_EQ(sac_run["method"], "sac");
+  EXPECT_EQ(sac_run["env_steps"], 256);
+  EXPECT_EQ(sac_run["updates"], (256 - 64) / 4 + 1);  // one per VecEnv step from the 64th env step on
+
+  const CommandResult st = run("train sac+teacher --profile quick --seed 4 --out " + sac_teacher.string() +
+                               " --teacher " + (teacher / "policy.ckpt").string());
+  ASSERT_EQ(st.code, 0) << st.output;
+  EXPECT_NE(st.output.find("teacher buffer: 128 steps"), std::string::npos) << st.output;
+  EXPECT_NE(st.output.find("128 frozen teacher transitions"), std::string::npos) << st.output;
+  const auto teacher_rows = read_csv(sac_teacher / "training.csv");
+  ASSERT_EQ(teacher_rows.size(), 2u);
+  const double share = std::stod(teacher_rows.back().at("teacher_sample_fraction"));
+  EXPECT_GT(share, 0.3);
+  EXPECT_LT(share, 0.9);
+  const nlohmann::json teacher_run = nlohmann::json::parse(std::ifstream(sac_teacher / "run.json"));
+  EXPECT_EQ(teacher_run["teacher_buffer_steps"], 128);
+
+  expect_drives("sac", sac / "policy.ckpt", dir / "eval_sac");
+  expect_drives("sac+teacher", sac_teacher / "policy.ckpt", dir / "eval_sac_teacher");
+
+  // a PPO-style checkpoint is not a SAC policy: the controller refuses it, naming the file
+  const std::string wrong = "'{\"checkpoint\": \"" + (teacher / "policy.ckpt").string() + "\"}'";
+  const CommandResult w = run("eval --controller sac --suite hybrid --routes 1 --config " + wrong + " --out " +
+                              (dir / "wrong").string());
+  std::ifstream wrong_episodes(dir / "wrong" / "episodes.jsonl");
+  std::string line;
+  ASSERT_TRUE(std::getline(wrong_episodes, line)) << w.output;
+  const nlohmann::json refused = nlohmann::json::parse(line);
+  EXPECT_EQ(refused["outcome"], "controller_error");
+  const std::string detail = refused["detail"];
+  EXPECT_NE(detail.find("not a SAC policy"), std::string::npos) << detail;
+  EXPECT_NE(detail.find((teacher / "policy.ckpt").string()), std::string::npos) << detail;
+}
+
+TEST(SacPipeline, SacTeacherWithoutATeacherNamesTheFile) {
+  const fs::path missing = fs::path(OFFROAD_TEST_TMP) / "no_such_sac_teacher.ckpt";
+  const CommandResult t = run("train sac+teacher --profile quick --teacher " + missing.string() + " --out " +
+                              (fs::path(OFFROAD_TEST_TMP) / "sac_no_teacher").string());
+  EXPECT_EQ(t.code, 2) << t.output;
+  EXPECT_NE(t.output.find("no_such_sac_teacher.ckpt"), std::string::npos) << t.output;
+}
+
+}  // namespace

@@ -1,0 +1,149 @@
+// The trained teacher as RL+MPPI's prior: the observation it is shown in a model state matches what
+// the World shows it in the same place, and an RL+MPPI controller configured with `prior: teacher`
+// drives with it and rejects what it cannot use, naming it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "../planning/planning_test_terrains.h"
+#include "harness/episode.h"
+#include "learning/actor_critic.h"
+#include "learning/driving_observation.h"
+#include "learning/teacher_prior.h"
+#include "offroad/error.h"
+#include "planning/planner_controllers.h"
+#include "sim/world.h"
+
+namespace offroad::learning {
+namespace {
+
+std::filesystem::path scratch(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("offroad_teacher_prior_" + name);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+// an untrained teacher (and student) checkpoint of the default observation config
+std::filesystem::path write_policy(const std::filesystem::path& dir, PolicyRole role) {
+  DrivingObservationConfig inputs;
+  ActorCriticConfig config;
+  config.actor_hidden = config.critic_hidden = {16};
+  if (role == PolicyRole::student) config.encoder.convs = {{4, 8, 4}};
+  ActorCritic network(policy_layout(role, inputs), 2, config, 3);
+  nn::TrainingMetadata meta;
+  meta.method = role == PolicyRole::teacher ? "teacher" : "tadpo";
+  const auto file = dir / (meta.method + ".ckpt");
+  save_driving_policy(file, network, role, inputs, meta);
+  return file;
+}
+
+Route straight_route(double length) {
+  Route route;
+  route.id = "prior_test";
+  route.start = {0.0, 0.0, 0.3};
+  route.goal = {length * std::cos(0.3), length * std::sin(0.3)};
+  route.time_limit_s = 30;
+  route.reference_path = {route.start.position(), route.goal};
+  return route;
+}
+
+TEST(TeacherPrior, ObservationOfAModelStateMatchesTheWorldsOnASlope) {
+  // 12% up along x, 8% up along y: both pitch and roll under a yawed vehicle
+  auto terrain = std::make_shared<const Terrain>(
+      offroad::testing::surface(120.0, 1.0, [](double x, double y) { return 0.12 * x + 0.08 * y; }));
+  const Route route = straight_route(40.0);
+  World world(route, terrain);
+  world.reset(0);
+  for (int i = 0; i < 20; ++i) world.step({0.0, -1.0});  // settle on the suspension, braked
+
+  const DrivingObservationConfig inputs;
+  ObservationSpec spec;
+  spec.height_patch = true;
+  spec.height_patch_size = inputs.height_patch_size;
+  spec.height_patch_resolution = inputs.height_patch_resolution_m;
+  const Observation real = world.observe(spec);
+  const VehicleInfo vehicle = world.vehicle_info();
+
+  const auto dir = scratch("slope");
+  TeacherRolloutPolicy prior(shared_teacher_policy(write_policy(dir, PolicyRole::teacher).string()), *terrain,
+                             vehicle, route.goal);
+  PlanRequest request;
+  request.state = model_state_from(real, vehicle);
+  request.guidance = route.reference_path;
+  request.goal = route.goal;
+  ModelConfig model_config;
+  model_config.vehicle = vehicle;
+  auto grid = std::make_shared<TerrainGrid>();
+  grid->build(*terrain, 0.5, 8.0);
+  const PlanningModel model(model_config, grid);
+  prior.begin(request, RolloutTarget{route.goal, route.start.position(), {1, 0}, 6.0}, model);
+  const Observation synthetic = prior.observation_for(request.state);
+
+  std::printf("[teacher prior] world roll %.4f pitch %.4f z %.3f | model state roll %.4f pitch %.4f z %.3f\n",
+              real.state.roll, real.state.pitch, real.state.z, synthetic.state.roll, synthetic.state.pitch,
+              synthetic.state.z);
+  EXPECT_GT(std::abs(real.state.roll), 0.03);
+  EXPECT_GT(std::abs(real.state.pitch), 0.05);
+  EXPECT_NEAR(synthetic.state.roll, real.state.roll, 0.02);
+  EXPECT_NEAR(synthetic.state.pitch, real.state.pitch, 0.02);
+  EXPECT_NEAR(synthetic.state.z, real.state.z, 0.05);
+  ASSERT_EQ(synthetic.height_patch.heights.size(), real.height_patch.heights.size());
+  double worst = 0;
+  for (size_t i = 0; i < real.height_patch.heights.size(); ++i)
+    worst = std::max(worst, double(std::abs(synthetic.height_patch.heights[i] - real.height_patch.heights[i])));
+  EXPECT_LT(worst, 0.08) << "height patch: the two differ by more than the chassis-height estimate";
+
+  // the teacher vectors then differ only where the kinematic model has nothing to say
+  const std::vector<Vec2> points = prior.dense_points_at(real.state.pose.position());
+  const std::vector<float> a = teacher_features(inputs, real, points, route.goal);
+  const std::vector<float> b = teacher_features(inputs, synthetic, points, route.goal);
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 8; i < a.size(); ++i) EXPECT_NEAR(a[i], b[i], 0.05) << "feature " << i;
+}
+
+TEST(TeacherPrior, RlMppiDrivesWithTheTeacherPriorAndNamesWhatItRejects) {
+  register_teacher_prior();
+  const auto dir = scratch("controller");
+  const auto teacher = write_policy(dir, PolicyRole::teacher);
+  const auto student = write_policy(dir, PolicyRole::student);
+  auto terrain = std::make_shared<const Terrain>(offroad::testing::flat(120.0));
+  const Route route = straight_route(30.0);
+
+  PlannerController controller("rlmppi-d*+pid", PlannerController::Algorithm::rlmppi, true);
+  controller.mutable_parameters().configure({{"prior", "teacher"}, {"prior_checkpoint", teacher.string()},
+                                             {"guidance", "route"}},
+                                            "test");
+  EpisodeOptions options;
+  const EpisodeRecord record = run_episode(route, terrain, controller, 1, options);
+  EXPECT_NE(record.outcome, Outcome::controller_error) << record.detail;
+  // an untrained prior only seeds half the samples: MPPI's cost still brings the vehicle forward
+  EXPECT_GT(record.completion, 0.3) << outcome_name(record.outcome) << " " << record.detail;
+
+  EpisodeContext context;
+  context.route = &route;
+  context.terrain = terrain.get();
+  PlannerController unknown("rlmppi-d*+pid", PlannerController::Algorithm::rlmppi, true);
+  unknown.mutable_parameters().configure({{"prior", "nonesuch"}}, "test");
+  try {
+    unknown.reset(context);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("nonesuch"), std::string::npos) << what;
+    EXPECT_NE(what.find("pursuit"), std::string::npos) << what;
+    EXPECT_NE(what.find("teacher"), std::string::npos) << what;
+  }
+  PlannerController wrong("rlmppi-d*+pid", PlannerController::Algorithm::rlmppi, true);
+  wrong.mutable_parameters().configure({{"prior", "teacher"}, {"prior_checkpoint", student.string()}}, "test");
+  try {
+    wrong.reset(context);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("tadpo.ckpt"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace offroad::learning
