@@ -44,16 +44,18 @@ void CemPlanner::optimise(const PlanRequest& request, const ModelState& start, c
   best_throttle_.resize(H);
 
   for (int it = 0; it < iterations(); ++it) {
-    auto fill = [&](int first, int n, float* steer, float* throttle, size_t stride, Rng& rng) {
-      std::vector<float> noise(2 * static_cast<size_t>(H));
-      for (int k = 0; k < n; ++k) {
-        const bool unperturbed = first + k == 0;   // the current mean itself competes
-        if (!unperturbed) fill_noise(rng, noise.data());
-        for (int t = 0; t < H; ++t) {
-          const float es = unperturbed ? 0.0f : sigma_steer_[t] * noise[2 * t];
-          const float et = unperturbed ? 0.0f : sigma_throttle_[t] * noise[2 * t + 1];
-          steer[t * stride + k] = std::clamp(mean_s[t] + es, -1.0f, 1.0f);
-          throttle[t * stride + k] = std::clamp(mean_t[t] + et, -1.0f, 1.0f);
+    auto fill = [&](int first, int n, float* steer, float* throttle, size_t stride, Rng&) {
+      for (int t = 0; t < H; ++t) {
+        float* __restrict s = steer + t * stride;
+        float* __restrict u = throttle + t * stride;
+        const float ms = mean_s[t], mt = mean_t[t], ss = sigma_steer_[t], st = sigma_throttle_[t];
+        for (int k = 0; k < n; ++k) {
+          s[k] = std::clamp(ms + ss * s[k], -1.0f, 1.0f);
+          u[k] = std::clamp(mt + st * u[k], -1.0f, 1.0f);
+        }
+        if (first == 0) {   // the current mean itself competes
+          s[0] = std::clamp(ms, -1.0f, 1.0f);
+          u[0] = std::clamp(mt, -1.0f, 1.0f);
         }
       }
     };

@@ -31,6 +31,14 @@ void moving_average(std::vector<float>& values, int window) {
   }
 }
 
+namespace {
+// values[k] = clamp(mean + sigma * values[k]) for k in [begin, end): one row of a chunk's noise
+// turned into commands
+void perturb(float* __restrict values, int begin, int end, float mean, float sigma) {
+  for (int k = begin; k < end; ++k) values[k] = std::clamp(mean + sigma * values[k], -1.0f, 1.0f);
+}
+}  // namespace
+
 void MppiPlanner::optimise(const PlanRequest& request, const ModelState& start, const RolloutTarget& target) {
   const int H = horizon(), N = samples();
   std::vector<float>& us = nominal_steer();
@@ -54,22 +62,25 @@ void MppiPlanner::optimise(const PlanRequest& request, const ModelState& start, 
   for (int it = 0; it < iterations(); ++it) {
     // samples [0, policy_samples) perturb the policy's sequence, the rest the nominal; the first of each
     // group is its mean unperturbed, so the weighted average can never be worse than keeping it
-    auto fill = [&](int first, int n, float* steer, float* throttle, size_t stride, Rng& rng) {
-      std::vector<float> noise(2 * static_cast<size_t>(H));
-      for (int k = 0; k < n; ++k) {
-        const int global = first + k;
-        const bool around_policy = global < policy_samples;
-        const bool unperturbed = global == 0 || global == policy_samples;
-        const float* ms = around_policy ? policy_steer_.data() : us.data();
-        const float* mt = around_policy ? policy_throttle_.data() : ut.data();
-        if (!unperturbed) fill_noise(rng, noise.data());
-        for (int t = 0; t < H; ++t) {
-          const float es = unperturbed ? 0.0f : ss * noise[2 * t];
-          const float et = unperturbed ? 0.0f : ts * noise[2 * t + 1];
-          steer[t * stride + k] = std::clamp(ms[t] + es, -1.0f, 1.0f);
-          throttle[t * stride + k] = std::clamp(mt[t] + et, -1.0f, 1.0f);
+    auto fill = [&](int first, int n, float* steer, float* throttle, size_t stride, Rng&) {
+      const int split = std::clamp(policy_samples - first, 0, n);
+      for (int t = 0; t < H; ++t) {
+        if (split > 0) {
+          perturb(steer + t * stride, 0, split, policy_steer_[t], ss);
+          perturb(throttle + t * stride, 0, split, policy_throttle_[t], ts);
         }
+        perturb(steer + t * stride, split, n, us[t], ss);
+        perturb(throttle + t * stride, split, n, ut[t], ts);
       }
+      for (const int mean_sample : {0, policy_samples})
+        if (mean_sample >= first && mean_sample < first + n) {
+          const bool around_policy = mean_sample < policy_samples;
+          for (int t = 0; t < H; ++t) {
+            steer[t * stride + mean_sample - first] = std::clamp(around_policy ? policy_steer_[t] : us[t], -1.0f, 1.0f);
+            throttle[t * stride + mean_sample - first] =
+                std::clamp(around_policy ? policy_throttle_[t] : ut[t], -1.0f, 1.0f);
+          }
+        }
     };
     const SampleSet& set = sample_and_evaluate(N, start, target, fill);
 

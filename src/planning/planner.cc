@@ -6,6 +6,9 @@
 
 #include "offroad/error.h"
 
+// See planning_model.cc: the pragma makes GCC vectorise these per-sample loops.
+#define OFFROAD_SIMD _Pragma("omp simd")
+
 namespace offroad {
 
 namespace {
@@ -156,31 +159,57 @@ std::vector<Vec2> Planner::make_waypoints(const PlanRequest& request, const Roll
   return resample_by_arc_length(points, waypoint_spacing_);
 }
 
-void Planner::fill_normal(Rng& rng, float* out, int n) {
-  // Box-Muller on 24-bit uniforms, the transcendental part vectorised by Eigen: a normal per few
-  // nanoseconds, which matters because MPPI draws two per sample and step
-  const int pairs = (n + 1) / 2;
-  Eigen::ArrayXf u1(pairs), u2(pairs);
-  for (int i = 0; i < pairs; ++i) {
-    const uint64_t r = rng.next_u64();
-    u1[i] = (static_cast<float>(r >> 40) + 1.0f) * 0x1.0p-24f;          // (0, 1]
-    u2[i] = static_cast<float>((r >> 16) & 0xffffffu) * 0x1.0p-24f;     // [0, 1)
-  }
-  const Eigen::ArrayXf radius = (-2.0f * u1.log()).sqrt();
-  const Eigen::ArrayXf angle = static_cast<float>(2.0 * M_PI) * u2;
-  const Eigen::ArrayXf a = radius * angle.cos(), b = radius * angle.sin();
-  for (int i = 0; i < pairs; ++i) {
-    out[2 * i] = a[i];
-    if (2 * i + 1 < n) out[2 * i + 1] = b[i];
+void Planner::fill_normal_pairs(Rng& rng, int n, float* out_a, float* out_b) {
+  // Box-Muller on 24-bit uniforms in blocks on the stack: the draws are serial, the transcendental
+  // part runs over the block in loops the compiler vectorises (sin and cos of 2 pi u by quadrant and
+  // a polynomial on [-pi/4, pi/4], so no range reduction or library call), which matters because the
+  // dense planners draw two normals per sample and step: 800 000 per replan
+  constexpr int kBlock = 64;
+  alignas(16) float u1[kBlock], u2[kBlock];
+  for (int begin = 0; begin < n; begin += kBlock) {
+    const int m = std::min(kBlock, n - begin);
+    for (int i = 0; i < m; ++i) {
+      const uint64_t r = rng.next_u64();
+      u1[i] = (static_cast<float>(r >> 40) + 1.0f) * 0x1.0p-24f;          // (0, 1]
+      u2[i] = static_cast<float>((r >> 16) & 0xffffffu) * 0x1.0p-24f;     // [0, 1)
+    }
+    Eigen::Map<Eigen::ArrayXf> radius(u1, m);
+    radius = (-2.0f * radius.log()).sqrt();
+    float* __restrict a = out_a + begin;
+    float* __restrict b = out_b + begin;
+OFFROAD_SIMD
+    for (int i = 0; i < m; ++i) {
+      // 2 pi u = quadrant q * pi/2 + phi with |phi| <= pi/4
+      const int q = static_cast<int>(4.0f * u2[i] + 0.5f);   // 0..4 (4 is quadrant 0 again)
+      const float phi = static_cast<float>(2.0 * M_PI) * (u2[i] - 0.25f * static_cast<float>(q));
+      const float p = phi * phi;
+      const float sin_phi =
+          phi * (1.0f + p * (-1.0f / 6 + p * (1.0f / 120 + p * (-1.0f / 5040 + p * (1.0f / 362880)))));
+      const float cos_phi = 1.0f + p * (-0.5f + p * (1.0f / 24 + p * (-1.0f / 720 + p * (1.0f / 40320))));
+      const bool swap = (q & 1) != 0, negate_cos = ((q + 1) & 2) != 0, negate_sin = (q & 2) != 0;
+      const float c = swap ? sin_phi : cos_phi, s = swap ? cos_phi : sin_phi;
+      a[i] = u1[i] * (negate_cos ? -c : c);
+      b[i] = u1[i] * (negate_sin ? -s : s);
+    }
   }
 }
 
-void Planner::fill_noise(Rng& rng, float* out) const {
-  const int n = 2 * horizon_;
-  fill_normal(rng, out, n);
+void Planner::fill_noise(Rng& rng, int n, float* steer, float* throttle, size_t stride) const {
   const float a = static_cast<float>(noise_correlation_);
   const float b = std::sqrt(1.0f - a * a);
-  for (int i = 2; i < n; ++i) out[i] = a * out[i - 2] + b * out[i];
+  for (int t = 0; t < horizon_; ++t) {
+    float* __restrict s = steer + t * stride;
+    float* __restrict u = throttle + t * stride;
+    fill_normal_pairs(rng, n, s, u);
+    if (t == 0) continue;
+    const float* __restrict ps = s - stride;
+    const float* __restrict pu = u - stride;
+OFFROAD_SIMD
+    for (int k = 0; k < n; ++k) {
+      s[k] = a * ps[k] + b * s[k];
+      u[k] = a * pu[k] + b * u[k];
+    }
+  }
 }
 
 const SampleSet& Planner::sample_and_evaluate(int count, const ModelState& start, const RolloutTarget& target,
@@ -202,6 +231,7 @@ const SampleSet& Planner::sample_and_evaluate(int count, const ModelState& start
     Rng rng(derive_seed(iteration_seed, {chunk}));
     float* steer = set.steer.data() + first;
     float* throttle = set.throttle.data() + first;
+    fill_noise(rng, n, steer, throttle, count);
     fill(first, n, steer, throttle, count, rng);
     RolloutBatch& batch = batches_[worker];
     batch.start(*model_, start, target, n);

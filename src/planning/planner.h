@@ -113,18 +113,22 @@ class Planner {
   double throttle_sigma() const { return throttle_sigma_; }
   double waypoint_spacing() const { return waypoint_spacing_; }
 
-  /// Fills one chunk of samples: write steer/throttle[t * stride + k] for k in [0, n) (the chunk's own
-  /// columns; `first` is the index of its first sample among all) from the chunk's random stream.
+  /// Turns one chunk's noise into its samples, in place: on entry steer/throttle[t * stride + k], for k
+  /// in [0, n) (the chunk's own columns; `first` is the index of its first sample among all), hold the
+  /// chunk's noise from fill_noise(); the callback overwrites them with the controls. `rng` is the
+  /// chunk's random stream after that noise, for algorithms that need more.
   using FillChunk = std::function<void(int first, int n, float* steer, float* throttle, size_t stride, Rng& rng)>;
   /// Samples `count` control sequences through `fill` and scores them, in fixed chunks spread over the
   /// threads; the result depends on the seed only, never on the thread count. Results in last_samples().
   const SampleSet& sample_and_evaluate(int count, const ModelState& start, const RolloutTarget& target,
                                        const FillChunk& fill);
-  /// Standard normal deviates from `rng`, written to out[0..n).
-  static void fill_normal(Rng& rng, float* out, int n);
-  /// One sample's noise: 2 * horizon() standard normals, steer and throttle interleaved per step, each
-  /// channel correlated in time as AR(1) with coefficient "noise_correlation" (unit variance kept).
-  void fill_noise(Rng& rng, float* out) const;
+  /// Standard normal deviates from `rng`, two per 64-bit draw: out_a[k] and out_b[k] for k in [0, n)
+  /// are the two (independent) halves of one Box-Muller pair. Vectorised, no allocation.
+  static void fill_normal_pairs(Rng& rng, int n, float* out_a, float* out_b);
+  /// One chunk's noise, `n` samples: horizon() rows (stride apart) of standard normals for the steering
+  /// and for the throttle, each sample's channel correlated in time as AR(1) with coefficient
+  /// "noise_correlation" (unit variance kept).
+  void fill_noise(Rng& rng, int n, float* steer, float* throttle, size_t stride) const;
 
   /// An InputError naming this planner and the parameter.
   InputError input_error(const std::string& parameter, const std::string& what) const;

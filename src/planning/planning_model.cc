@@ -6,19 +6,15 @@
 
 #include "offroad/error.h"
 
+// The rollout loops are independent per sample; "omp simd" (-fopenmp-simd: the pragma only, no
+// OpenMP runtime) makes GCC vectorise them, which its own analysis gives up on for loops this long.
+#define OFFROAD_SIMD _Pragma("omp simd")
+
 namespace offroad {
 
 namespace {
 
 constexpr float kGravity = 9.81f;
-
-// tan on [-1.2, 1.2] rad by its [5/4] Pade approximant (relative error < 1e-6 at 0.6 rad, < 1e-4 at
-// 1.2), because Eigen has no vectorised tan and steering angles stay in that range.
-template <typename Derived>
-auto pade_tan(const Eigen::ArrayBase<Derived>& x) {
-  const auto x2 = x.square();
-  return x * (945.0f - x2 * (105.0f - x2)) / (945.0f - x2 * (420.0f - 15.0f * x2));
-}
 
 }  // namespace
 
@@ -48,7 +44,7 @@ void TerrainGrid::build(const Terrain& terrain, double cell, double distance_cap
 
   // obstacle distances: each obstacle only touches the nodes within its extent plus the cap, so the
   // cost of the build grows with the obstacles' area, not with obstacles x map
-  distances_.assign(h.size(), distance_cap_);
+  std::vector<float> distances(h.size(), distance_cap_);
   for (const Obstacle& o : terrain.obstacles) {
     double extent = o.size[0];
     if (o.shape == Obstacle::Shape::box) extent = std::hypot(o.size[0], o.size[1]);
@@ -60,12 +56,14 @@ void TerrainGrid::build(const Terrain& terrain, double cell, double distance_cap
     const int iy1 = std::min(ny_ - 1, static_cast<int>(std::ceil((o.y + reach - y0_) / cell)));
     for (int iy = iy0; iy <= iy1; ++iy)
       for (int ix = ix0; ix <= ix1; ++ix) {
-        float& d = distances_[static_cast<size_t>(iy) * nx_ + ix];
+        float& d = distances[static_cast<size_t>(iy) * nx_ + ix];
         d = std::min(d, static_cast<float>(o.footprint_distance(x0_ + ix * cell, y0_ + iy * cell)));
       }
   }
 
-  nodes_.resize(h.size());
+  // the four channels at every node, then each cell's bilinear coefficients from its four corners
+  // (in double, so a cell whose corners agree gets exactly zero slopes: "beyond the cap" stays exact)
+  std::vector<Eigen::Array4d> nodes(h.size());
   for (int iy = 0; iy < ny_; ++iy)
     for (int ix = 0; ix < nx_; ++ix) {
       const int xa = std::max(ix - 1, 0), xb = std::min(ix + 1, nx_ - 1);
@@ -73,29 +71,62 @@ void TerrainGrid::build(const Terrain& terrain, double cell, double distance_cap
       const size_t i = static_cast<size_t>(iy) * nx_ + ix;
       const float gx = (h[static_cast<size_t>(iy) * nx_ + xb] - h[static_cast<size_t>(iy) * nx_ + xa]) / ((xb - xa) * cell_);
       const float gy = (h[static_cast<size_t>(yb) * nx_ + ix] - h[static_cast<size_t>(ya) * nx_ + ix]) / ((yb - ya) * cell_);
-      nodes_[i] = Eigen::Array4f(h[i], gx, gy, distances_[i]);
+      nodes[i] = Eigen::Array4d(h[i], gx, gy, distances[i]);
+    }
+  const int cx = nx_ - 1;
+  cells_.resize(static_cast<size_t>(cx) * (ny_ - 1));
+  for (int iy = 0; iy + 1 < ny_; ++iy)
+    for (int ix = 0; ix < cx; ++ix) {
+      const size_t i = static_cast<size_t>(iy) * nx_ + ix;
+      const Eigen::Array4d& n00 = nodes[i];
+      const Eigen::Array4d& n10 = nodes[i + 1];
+      const Eigen::Array4d& n01 = nodes[i + nx_];
+      const Eigen::Array4d& n11 = nodes[i + nx_ + 1];
+      Cell& c = cells_[static_cast<size_t>(iy) * cx + ix];
+      Eigen::Map<Eigen::Array4f>(c.a) = n00.cast<float>();
+      Eigen::Map<Eigen::Array4f>(c.b) = (n10 - n00).cast<float>();
+      Eigen::Map<Eigen::Array4f>(c.c) = (n01 - n00).cast<float>();
+      Eigen::Map<Eigen::Array4f>(c.d) = (n11 - n10 - n01 + n00).cast<float>();
     }
 }
 
-TerrainGrid::Sample TerrainGrid::at(double x, double y) const {
-  const float gx = std::clamp((static_cast<float>(x) - x0_) * inv_cell_, 0.0f, nx_ - 1.001f);
-  const float gy = std::clamp((static_cast<float>(y) - y0_) * inv_cell_, 0.0f, ny_ - 1.001f);
+namespace {
+
+// The cell under grid coordinates and the fractions across it; the clamp makes points off the grid
+// read its edge.
+struct CellRef {
+  int index;
+  float fx, fy;
+};
+inline CellRef locate(float x, float y, float x0, float y0, float inv_cell, float gx_max, float gy_max, int cells_x) {
+  float gx = std::min(std::max((x - x0) * inv_cell, 0.0f), gx_max);
+  float gy = std::min(std::max((y - y0) * inv_cell, 0.0f), gy_max);
   const int ix = static_cast<int>(gx), iy = static_cast<int>(gy);
-  const float fx = gx - ix, fy = gy - iy;
-  const size_t i = static_cast<size_t>(iy) * nx_ + ix;
-  const Eigen::Array4f a = (1 - fx) * nodes_[i] + fx * nodes_[i + 1];
-  const Eigen::Array4f b = (1 - fx) * nodes_[i + nx_] + fx * nodes_[i + nx_ + 1];
-  const Eigen::Array4f r = (1 - fy) * a + fy * b;
-  return {r[0], r[1], r[2], r[3]};
+  return {iy * cells_x + ix, gx - ix, gy - iy};
+}
+
+inline Eigen::Array4f bilinear(const TerrainGrid::Cell& c, float fx, float fy) {
+  using Row = Eigen::Map<const Eigen::Array4f, Eigen::Aligned16>;
+  return (Row(c.a) + fx * Row(c.b)) + fy * (Row(c.c) + fx * Row(c.d));
+}
+
+inline float bilinear_distance(const TerrainGrid::Cell& c, float fx, float fy) {
+  constexpr int k = TerrainGrid::kDistance;
+  return (c.a[k] + fx * c.b[k]) + fy * (c.c[k] + fx * c.d[k]);
+}
+
+}  // namespace
+
+TerrainGrid::Sample TerrainGrid::at(double x, double y) const {
+  const CellRef r = locate(static_cast<float>(x), static_cast<float>(y), x0_, y0_, inv_cell_, nx_ - 1.001f,
+                           ny_ - 1.001f, nx_ - 1);
+  const Eigen::Array4f v = bilinear(cells_[r.index], r.fx, r.fy);
+  return {v[kHeight], v[kGradX], v[kGradY], v[kDistance]};
 }
 
 float TerrainGrid::distance_at(float x, float y) const {
-  const float gx = std::clamp((x - x0_) * inv_cell_, 0.0f, nx_ - 1.001f);
-  const float gy = std::clamp((y - y0_) * inv_cell_, 0.0f, ny_ - 1.001f);
-  const int ix = static_cast<int>(gx), iy = static_cast<int>(gy);
-  const float fx = gx - ix, fy = gy - iy;
-  const float* d = distances_.data() + static_cast<size_t>(iy) * nx_ + ix;
-  return (1 - fy) * ((1 - fx) * d[0] + fx * d[1]) + fy * ((1 - fx) * d[nx_] + fx * d[nx_ + 1]);
+  const CellRef r = locate(x, y, x0_, y0_, inv_cell_, nx_ - 1.001f, ny_ - 1.001f, nx_ - 1);
+  return bilinear_distance(cells_[r.index], r.fx, r.fy);
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -198,7 +229,10 @@ void RolloutBatch::start(const PlanningModel& model, const ModelState& s0, const
   inv_inflation_ = static_cast<float>(1.0 / c.obstacle_inflation);
 
   for (Eigen::ArrayXf* a : {&x_, &y_, &c_, &s_, &v_, &st_, &grade_, &prev_steer_, &prev_throttle_, &cost_, &gx_, &gy_,
-                            &d_centre_, &d_front_, &d_rear_, &tmp_a_, &tmp_b_, &tmp_c_})
+                            &d_centre_, &d_front_, &d_rear_, &kappa_, &fx_centre_, &fy_centre_, &fx_front_,
+                            &fy_front_, &fx_rear_, &fy_rear_})
+    if (a->size() != count) a->resize(count);
+  for (Eigen::ArrayXi* a : {&cell_centre_, &cell_front_, &cell_rear_})
     if (a->size() != count) a->resize(count);
   x_.setConstant(static_cast<float>(s0.x));
   y_.setConstant(static_cast<float>(s0.y));
@@ -219,136 +253,203 @@ void RolloutBatch::start(const PlanningModel& model, const ModelState& s0, const
 
 void RolloutBatch::look_up_terrain() {
   const TerrainGrid& g = model_->grid();
-  const float* nodes = g.nodes();
-  const float* dist = g.distances();
-  const int nx = g.nx();
+  const int n = count_, cells_x = g.nx() - 1;
   const float x0 = g.x0(), y0 = g.y0(), inv = 1.0f / g.cell();
-  const float gxmax = g.nx() - 1.001f, gymax = g.ny() - 1.001f;
+  const float gx_max = g.nx() - 1.001f, gy_max = g.ny() - 1.001f;
   const float off = circle_offset_;
-  const float* px = x_.data();
-  const float* py = y_.data();
-  const float* pc = c_.data();
-  const float* ps = s_.data();
-  for (int k = 0; k < count_; ++k) {
-    // centre: height gradient and obstacle distance in one four-channel bilinear lookup
-    float fx = std::clamp((px[k] - x0) * inv, 0.0f, gxmax);
-    float fy = std::clamp((py[k] - y0) * inv, 0.0f, gymax);
-    int ix = static_cast<int>(fx), iy = static_cast<int>(fy);
-    fx -= ix;
-    fy -= iy;
-    size_t i = static_cast<size_t>(iy) * nx + ix;
-    using Node = Eigen::Map<const Eigen::Array4f, Eigen::Aligned16>;
-    const Eigen::Array4f a = (1 - fx) * Node(nodes + 4 * i) + fx * Node(nodes + 4 * (i + 1));
-    const Eigen::Array4f b = (1 - fx) * Node(nodes + 4 * (i + nx)) + fx * Node(nodes + 4 * (i + nx + 1));
-    const Eigen::Array4f r = a + fy * (b - a);
-    gx_[k] = r[1];
-    gy_[k] = r[2];
-    d_centre_[k] = r[3];
-    // front and rear footprint circles: distance only
-    for (int side = 0; side < 2; ++side) {
-      const float o = side == 0 ? off : -off;
-      float qx = std::clamp((px[k] + o * pc[k] - x0) * inv, 0.0f, gxmax);
-      float qy = std::clamp((py[k] + o * ps[k] - y0) * inv, 0.0f, gymax);
-      const int jx = static_cast<int>(qx), jy = static_cast<int>(qy);
-      qx -= jx;
-      qy -= jy;
-      const float* d = dist + static_cast<size_t>(jy) * nx + jx;
-      const float lo = d[0] + qx * (d[1] - d[0]);
-      const float hi = d[nx] + qx * (d[nx + 1] - d[nx]);
-      (side == 0 ? d_front_ : d_rear_)[k] = lo + qy * (hi - lo);
-    }
+  const float* __restrict px = x_.data();
+  const float* __restrict py = y_.data();
+  const float* __restrict pc = c_.data();
+  const float* __restrict ps = s_.data();
+  int* __restrict ic = cell_centre_.data();
+  int* __restrict i_f = cell_front_.data();
+  int* __restrict ir = cell_rear_.data();
+  float* __restrict fxc = fx_centre_.data();
+  float* __restrict fyc = fy_centre_.data();
+  float* __restrict fxf = fx_front_.data();
+  float* __restrict fyf = fy_front_.data();
+  float* __restrict fxr = fx_rear_.data();
+  float* __restrict fyr = fy_rear_.data();
+  // where: grid arithmetic for all samples, vectorised (the clamp makes points off the grid read its
+  // edge, so the indices need no bounds checks)
+OFFROAD_SIMD
+  for (int k = 0; k < n; ++k) {
+    const CellRef c = locate(px[k], py[k], x0, y0, inv, gx_max, gy_max, cells_x);
+    const CellRef f = locate(px[k] + off * pc[k], py[k] + off * ps[k], x0, y0, inv, gx_max, gy_max, cells_x);
+    const CellRef r = locate(px[k] + -off * pc[k], py[k] + -off * ps[k], x0, y0, inv, gx_max, gy_max, cells_x);
+    ic[k] = c.index;
+    fxc[k] = c.fx;
+    fyc[k] = c.fy;
+    i_f[k] = f.index;
+    fxf[k] = f.fx;
+    fyf[k] = f.fy;
+    ir[k] = r.index;
+    fxr[k] = r.fx;
+    fyr[k] = r.fy;
+  }
+  // what: one cache line per point (the centre's gradient and distance in one 4-wide evaluation)
+  const TerrainGrid::Cell* cells = g.cells();
+  float* __restrict gx = gx_.data();
+  float* __restrict gy = gy_.data();
+  float* __restrict dc = d_centre_.data();
+  float* __restrict df = d_front_.data();
+  float* __restrict dr = d_rear_.data();
+  for (int k = 0; k < n; ++k) {
+    const Eigen::Array4f v = bilinear(cells[ic[k]], fxc[k], fyc[k]);
+    gx[k] = v[TerrainGrid::kGradX];
+    gy[k] = v[TerrainGrid::kGradY];
+    dc[k] = v[TerrainGrid::kDistance];
+    df[k] = bilinear_distance(cells[i_f[k]], fxf[k], fyf[k]);
+    dr[k] = bilinear_distance(cells[ir[k]], fxr[k], fyr[k]);
   }
 }
 
 void RolloutBatch::step(const float* steer_p, const float* throttle_p) {
   const int n = count_;
-  const Eigen::Map<const Eigen::ArrayXf> u_s(steer_p, n), u_t(throttle_p, n);
-  const CostWeights& w = model_->config().weights;
-  const float dt = dt_;
-
-  // steering follows the command at a limited rate; the acceleration is the throttle's (asymmetric
-  // drive and brake limits; the drive torque tapers to zero at top speed, as the MuJoCo vehicle's
-  // does) minus gravity along the heading
-  st_ += (u_s - st_).min(steer_step_).max(-steer_step_);
-  tmp_a_ = (u_t > 0.0f).select(u_t * amax_ * ((vmax_ - v_) * inv_taper_).max(0.0f).min(1.0f), u_t * dmax_) -
-           kGravity * grade_ * (1.0f + grade_.square()).rsqrt();
-  v_ = (v_ + tmp_a_ * dt).max(0.0f).min(vmax_);
-  // curvature of the bicycle, heading rotated by the small angle v * kappa * dt without trig calls
-  tmp_b_ = pade_tan(st_ * max_steer_) * inv_wheelbase_;   // commanded kappa (the rollover term's)
-  x_ += v_ * c_ * dt;
-  y_ += v_ * s_ * dt;
-  // the tyres cannot give more than alat of lateral acceleration: at speed the real vehicle
-  // understeers, so the path's curvature is capped at alat / v^2 (model-vs-MuJoCo test)
-  tmp_c_ = alat_ / (v_.square() + 1e-3f);
-  tmp_c_ = v_ * tmp_b_.max(-tmp_c_).min(tmp_c_) * dt;       // heading change
-  {
-    const auto d2 = tmp_c_.square();
-    const auto cd = 1.0f - d2 * (0.5f - d2 * (1.0f / 24.0f));
-    const auto sd = tmp_c_ * (1.0f - d2 * ((1.0f / 6.0f) - d2 * (1.0f / 120.0f)));
-    tmp_a_ = c_ * cd - s_ * sd;
-    s_ = s_ * cd + c_ * sd;
-    c_ = tmp_a_;
+  const float dt = dt_, steer_step = steer_step_, amax = amax_, dmax = dmax_, vmax = vmax_, inv_taper = inv_taper_;
+  const float max_steer = max_steer_, inv_wheelbase = inv_wheelbase_, alat = alat_;
+  const float* __restrict u_s = steer_p;
+  const float* __restrict u_t = throttle_p;
+  float* __restrict x = x_.data();
+  float* __restrict y = y_.data();
+  float* __restrict c = c_.data();
+  float* __restrict s = s_.data();
+  float* __restrict v = v_.data();
+  float* __restrict st = st_.data();
+  float* __restrict kappa = kappa_.data();
+  const float* __restrict grade = grade_.data();
+OFFROAD_SIMD
+  for (int k = 0; k < n; ++k) {
+    // steering follows the command at a limited rate; the acceleration is the throttle's (asymmetric
+    // drive and brake limits; the drive torque tapers to zero at top speed, as the MuJoCo vehicle's
+    // does) minus gravity along the heading
+    const float steer = st[k] + std::max(std::min(u_s[k] - st[k], steer_step), -steer_step);
+    st[k] = steer;
+    const float ut = u_t[k], g = grade[k];
+    const float taper = std::min(std::max((vmax - v[k]) * inv_taper, 0.0f), 1.0f);
+    const float drive = ut * amax * taper, brake = ut * dmax;
+    const float accel = (ut > 0.0f ? drive : brake) - kGravity * g * (1.0f / std::sqrt(1.0f + g * g));
+    const float speed = std::min(std::max(v[k] + accel * dt, 0.0f), vmax);
+    v[k] = speed;
+    // curvature of the bicycle (tan by its [5/4] Pade approximant: |angle| <= max steer < 1.2 rad,
+    // relative error < 1e-6 at 0.6 rad, < 1e-4 at 1.2, and no vectorised tan in the library)
+    const float a = steer * max_steer, a2 = a * a;
+    const float kap = a * (945.0f - a2 * (105.0f - a2)) / (945.0f - a2 * (420.0f - 15.0f * a2)) * inv_wheelbase;
+    kappa[k] = kap;   // commanded: the rollover term's
+    const float ck = c[k], sk = s[k];
+    x[k] += speed * ck * dt;
+    y[k] += speed * sk * dt;
+    // the tyres cannot give more than alat of lateral acceleration: at speed the real vehicle
+    // understeers, so the path's curvature is capped at alat / v^2 (model-vs-MuJoCo test); the
+    // heading turns by the small angle v kappa dt, rotated by polynomials instead of trig calls
+    const float cap = alat / (speed * speed + 1e-3f);
+    const float turn = speed * std::max(std::min(kap, cap), -cap) * dt;
+    const float d2 = turn * turn;
+    const float cd = 1.0f - d2 * (0.5f - d2 * (1.0f / 24.0f));
+    const float sd = turn * (1.0f - d2 * ((1.0f / 6.0f) - d2 * (1.0f / 120.0f)));
+    float cn = ck * cd - sk * sd, sn = sk * cd + ck * sd;
     // one Newton step back onto the unit circle keeps the drift at float round-off
-    tmp_a_ = 1.5f - 0.5f * (c_.square() + s_.square());
-    c_ *= tmp_a_;
-    s_ *= tmp_a_;
+    const float norm = 1.5f - 0.5f * (cn * cn + sn * sn);
+    c[k] = cn * norm;
+    s[k] = sn * norm;
   }
   look_up_terrain();
+  if (record_)
+    step_costs<true>(steer_p, throttle_p);
+  else
+    step_costs<false>(steer_p, throttle_p);
+}
 
-  // terms; each is computed into tmp_a_ and added to the total (and to the breakdown if recording)
-  auto add = [&](int term, float weight) {
-    cost_ += weight * tmp_a_;
-    if (record_) terms_.row(term) += weight * tmp_a_.transpose();
-  };
-  // progress: distance to the target point
-  tmp_a_ = ((x_ - tx_).square() + (y_ - ty_).square()).sqrt() * dt;
-  add(kProgress, static_cast<float>(w.progress));
-  // lateral offset from the guidance line
-  tmp_a_ = (ldx_ * (y_ - ly_) - ldy_ * (x_ - lx_)).abs() * dt;
-  add(kPath, static_cast<float>(w.path));
-  tmp_a_ = (v_ - vt_).square() * dt;
-  add(kSpeed, static_cast<float>(w.speed));
-  // rollover (Han et al. 2024): lateral acceleration v^2 kappa plus gravity along the side slope,
-  // against the tip limit; the left-up side slope and a left turn both load the right wheels
-  {
-    const auto side = gy_ * c_ - gx_ * s_;
-    tmp_c_ = (v_.square() * tmp_b_ + kGravity * side * (1.0f + side.square()).rsqrt()).abs() * (1.0f / tip_);
-    tmp_a_ = tmp_c_.square() * dt;
-    add(kRollover, static_cast<float>(w.rollover));
-    tmp_a_ = (tmp_c_ > roll_limit_).cast<float>() * dt;
-    add(kRollover, static_cast<float>(w.rollover_limit));
+template <bool kRecord>
+void RolloutBatch::step_costs(const float* steer_p, const float* throttle_p) {
+  const int n = count_;
+  const CostWeights& w = model_->config().weights;
+  const TerrainGrid& g = model_->grid();
+  const float dt = dt_, inv_dt = 1.0f / dt_, inv_tip = 1.0f / tip_, tx = tx_, ty = ty_, lx = lx_, ly = ly_, ldx = ldx_,
+              ldy = ldy_, vt = vt_, roll_limit = roll_limit_, max_grade = max_grade_, radius = radius_,
+              inv_inflation = inv_inflation_;
+  const float x_lo = g.x0(), x_hi = g.x_max(), y_lo = g.y0(), y_hi = g.y_max();
+  const float w_progress = static_cast<float>(w.progress), w_path = static_cast<float>(w.path),
+              w_speed = static_cast<float>(w.speed), w_roll = static_cast<float>(w.rollover),
+              w_roll_limit = static_cast<float>(w.rollover_limit), w_vertical = static_cast<float>(w.vertical),
+              w_slope = static_cast<float>(w.slope), w_obstacle = static_cast<float>(w.obstacle),
+              w_collision = static_cast<float>(w.collision), w_effort = static_cast<float>(w.effort),
+              w_smooth = static_cast<float>(w.smoothness);
+  const float* __restrict u_s = steer_p;
+  const float* __restrict u_t = throttle_p;
+  const float* __restrict x = x_.data();
+  const float* __restrict y = y_.data();
+  const float* __restrict c = c_.data();
+  const float* __restrict s = s_.data();
+  const float* __restrict v = v_.data();
+  const float* __restrict kappa = kappa_.data();
+  const float* __restrict gx = gx_.data();
+  const float* __restrict gy = gy_.data();
+  const float* __restrict dc = d_centre_.data();
+  const float* __restrict df = d_front_.data();
+  const float* __restrict dr = d_rear_.data();
+  float* __restrict grade = grade_.data();
+  float* __restrict prev_s = prev_steer_.data();
+  float* __restrict prev_t = prev_throttle_.data();
+  float* __restrict cost = cost_.data();
+  float* __restrict terms = kRecord ? terms_.data() : nullptr;
+OFFROAD_SIMD
+  for (int k = 0; k < n; ++k) {
+    float total = cost[k];
+    auto add = [&](int term, float weight, float value) {
+      total += weight * value;
+      if constexpr (kRecord) terms[static_cast<size_t>(k) * kTerms + term] += weight * value;
+    };
+    const float xk = x[k], yk = y[k], ck = c[k], sk = s[k], vk = v[k];
+    // progress: distance to the target point; path: lateral offset from the guidance line
+    add(kProgress, w_progress, std::sqrt((xk - tx) * (xk - tx) + (yk - ty) * (yk - ty)) * dt);
+    add(kPath, w_path, std::abs(ldx * (yk - ly) - ldy * (xk - lx)) * dt);
+    add(kSpeed, w_speed, (vk - vt) * (vk - vt) * dt);
+    // rollover (Han et al. 2024): lateral acceleration v^2 kappa plus gravity along the side slope,
+    // against the tip limit; the left-up side slope and a left turn both load the right wheels
+    const float side = gy[k] * ck - gx[k] * sk;
+    const float ratio = std::abs(vk * vk * kappa[k] + kGravity * side * (1.0f / std::sqrt(1.0f + side * side))) * inv_tip;
+    add(kRollover, w_roll, ratio * ratio * dt);
+    add(kRollover, w_roll_limit, ratio > roll_limit ? dt : 0.0f);
+    // ditches: vertical acceleration = v^2 * d(grade)/ds = v * d(grade)/dt along the rollout
+    const float new_grade = gx[k] * ck + gy[k] * sk;
+    const float vertical = vk * (new_grade - grade[k]) * inv_dt;
+    add(kVertical, w_vertical, vertical * vertical * dt);
+    grade[k] = new_grade;
+    const float steep = std::max(std::abs(new_grade) - max_grade, 0.0f);
+    add(kSlope, w_slope, steep * steep * dt);
+    // obstacles: three footprint circles; collision inside, a quadratic ramp over the inflation band;
+    // leaving the map counts as a collision
+    const bool off_map = (xk < x_lo) | (xk > x_hi) | (yk < y_lo) | (yk > y_hi);
+    auto circle = [&](float d) {
+      const float ramp = std::max(1.0f - (d - radius) * inv_inflation, 0.0f);
+      return d < radius ? w_collision : w_obstacle * (ramp * ramp);
+    };
+    float obstacle = off_map ? w_collision : 0.0f;
+    obstacle += circle(dc[k]);
+    obstacle += circle(df[k]);
+    obstacle += circle(dr[k]);
+    add(kObstacle, 1.0f, obstacle * dt);
+    const float us = u_s[k], ut = u_t[k];
+    add(kEffort, w_effort, (us * us + ut * ut) * dt);
+    add(kSmoothness, w_smooth, (us - prev_s[k]) * (us - prev_s[k]) + (ut - prev_t[k]) * (ut - prev_t[k]));
+    prev_s[k] = us;
+    prev_t[k] = ut;
+    cost[k] = total;
   }
-  // ditches: vertical acceleration = v^2 * d(grade)/ds = v * d(grade)/dt along the rollout
-  tmp_b_ = gx_ * c_ + gy_ * s_;   // new grade along the heading
-  tmp_a_ = (v_ * (tmp_b_ - grade_) * (1.0f / dt)).square() * dt;
-  add(kVertical, static_cast<float>(w.vertical));
-  grade_ = tmp_b_;
-  tmp_a_ = (grade_.abs() - max_grade_).max(0.0f).square() * dt;
-  add(kSlope, static_cast<float>(w.slope));
-  // obstacles: three footprint circles; collision inside, a quadratic ramp over the inflation band;
-  // leaving the map counts as a collision
-  {
-    const float wc = static_cast<float>(w.collision), wo = static_cast<float>(w.obstacle);
-    const TerrainGrid& g = model_->grid();
-    tmp_a_ = ((x_ < g.x0()) || (x_ > g.x_max()) || (y_ < g.y0()) || (y_ > g.y_max())).cast<float>() * wc;
-    for (const Eigen::ArrayXf* d : {&d_centre_, &d_front_, &d_rear_})
-      tmp_a_ += (*d < radius_).select(wc, wo * (1.0f - (*d - radius_) * inv_inflation_).max(0.0f).square());
-    tmp_a_ *= dt;
-    add(kObstacle, 1.0f);
-  }
-  tmp_a_ = (u_s.square() + u_t.square()) * dt;
-  add(kEffort, static_cast<float>(w.effort));
-  tmp_a_ = (u_s - prev_steer_).square() + (u_t - prev_throttle_).square();
-  add(kSmoothness, static_cast<float>(w.smoothness));
-  prev_steer_ = u_s;
-  prev_throttle_ = u_t;
 }
 
 void RolloutBatch::finish() {
-  tmp_a_ = ((x_ - tx_).square() + (y_ - ty_).square()).sqrt();
   const float wt = static_cast<float>(model_->config().weights.terminal);
-  cost_ += wt * tmp_a_;
-  if (record_) terms_.row(kTerminal) += wt * tmp_a_.transpose();
+  const float tx = tx_, ty = ty_;
+  const float* __restrict x = x_.data();
+  const float* __restrict y = y_.data();
+  float* __restrict cost = cost_.data();
+OFFROAD_SIMD
+  for (int k = 0; k < count_; ++k) cost[k] += wt * std::sqrt((x[k] - tx) * (x[k] - tx) + (y[k] - ty) * (y[k] - ty));
+  if (record_)
+    for (int k = 0; k < count_; ++k)
+      terms_(kTerminal, k) += wt * std::sqrt((x[k] - tx) * (x[k] - tx) + (y[k] - ty) * (y[k] - ty));
 }
 
 ModelState RolloutBatch::state(int k) const {

@@ -3,8 +3,9 @@
 // Every planner (MPPI, CEM, RL+MPPI, the sparse MPPI-s) scores control sequences with this one model
 // and these cost terms, so their results differ only by the optimiser. The inner loop is written for
 // speed: the terrain is pre-sampled into a grid at reset (height, gradient and obstacle distance per
-// node, one bilinear lookup per sample and step), states are structure-of-arrays Eigen float arrays
-// advanced together one time step at a time, and nothing allocates or calls a virtual function there.
+// node, stored per cell so a bilinear lookup reads one cache line), states are structure-of-arrays
+// float arrays advanced together one time step at a time in plain loops the compiler vectorises
+// (branch-free: selects, no early exits), and nothing allocates or calls a virtual function there.
 #pragma once
 
 #include <memory>
@@ -23,12 +24,22 @@ namespace offroad {
 /// The terrain as the planners see it: nodes every `cell` metres over the heightmap's extent, each
 /// holding the height, its gradient (central differences, so it is continuous across cells) and the
 /// footprint distance to the nearest obstacle, capped at `distance_cap` (farther is "free").
+///
+/// The nodes are stored per cell as bilinear coefficients, so that the inner loop's lookup reads one
+/// 64-byte cache line and does three multiply-adds per channel (see Cell).
 class TerrainGrid {
  public:
   /// What one lookup returns.
   struct Sample {
     float height = 0, grad_x = 0, grad_y = 0, obstacle_distance = 0;
   };
+  /// One cell between four nodes, as f(fx, fy) = a + b fx + c fy + d fx fy for the fractions fx, fy
+  /// in [0, 1) across it. Each of a, b, c, d holds the four channels in the order kHeight, kGradX,
+  /// kGradY, kDistance.
+  struct alignas(64) Cell {
+    float a[4], b[4], c[4], d[4];
+  };
+  enum Channel { kHeight = 0, kGradX = 1, kGradY = 2, kDistance = 3 };
 
   /// Samples `terrain`. Throws InputError for an empty heightmap or a non-positive cell.
   void build(const Terrain& terrain, double cell, double distance_cap);
@@ -48,15 +59,14 @@ class TerrainGrid {
   float y_max() const { return y_max_; }
   float distance_cap() const { return distance_cap_; }
 
-  /// Inner-loop access: four floats (height, dz/dx, dz/dy, obstacle distance) per node, row-major.
-  const float* nodes() const { return nodes_.data()->data(); }
-  const float* distances() const { return distances_.data(); }
+  /// Inner-loop access: (nx - 1) x (ny - 1) cells, row-major; cell (ix, iy) spans nodes ix..ix+1,
+  /// iy..iy+1. Grid coordinates clamped to [0, nx - 1.001] x [0, ny - 1.001] always name a cell.
+  const Cell* cells() const { return cells_.data(); }
 
  private:
   int nx_ = 0, ny_ = 0;
   float cell_ = 1, inv_cell_ = 1, x0_ = 0, y0_ = 0, x_max_ = 0, y_max_ = 0, distance_cap_ = 0;
-  std::vector<Eigen::Array4f> nodes_;
-  std::vector<float> distances_;
+  std::vector<Cell> cells_;
 };
 
 /// The weight of each cost term. Running terms are per second of rollout; the units say what the
@@ -152,7 +162,11 @@ class RolloutBatch {
   CostBreakdown terms(int k) const;
 
  private:
+  // Finds the cells under the centre and the front and rear footprint circles, then reads them:
+  // gx_, gy_ and the three distances.
   void look_up_terrain();
+  template <bool kRecord>
+  void step_costs(const float* steer, const float* throttle);
   const PlanningModel* model_ = nullptr;
   int count_ = 0;
   bool record_ = false;
@@ -162,8 +176,10 @@ class RolloutBatch {
   float radius_ = 0, circle_offset_ = 0, inv_inflation_ = 0;
   // state
   Eigen::ArrayXf x_, y_, c_, s_, v_, st_, grade_, prev_steer_, prev_throttle_, cost_;
-  // terrain under the samples and scratch
-  Eigen::ArrayXf gx_, gy_, d_centre_, d_front_, d_rear_, tmp_a_, tmp_b_, tmp_c_;
+  // terrain under the samples, the commanded curvature, and the lookups' cells and fractions
+  Eigen::ArrayXf gx_, gy_, d_centre_, d_front_, d_rear_, kappa_;
+  Eigen::ArrayXf fx_centre_, fy_centre_, fx_front_, fy_front_, fx_rear_, fy_rear_;
+  Eigen::ArrayXi cell_centre_, cell_front_, cell_rear_;
   // recorded terms: rows = terms in CostBreakdown order
   Eigen::ArrayXXf terms_;
 };
