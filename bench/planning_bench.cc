@@ -87,7 +87,9 @@ void BM_ModelSteps(benchmark::State& state) {
       for (int c = 0; c < chunks; ++c) body(c, 0);
     else
       pool.parallel_for(chunks, body);
-    sink += batches[0].costs()[0];
+    // the pool hands chunks out dynamically: a worker may have run none this iteration
+    for (const RolloutBatch& b : batches)
+      if (b.costs().size() > 0) sink += b.costs()[0];
   }
   benchmark::DoNotOptimize(sink);
   state.SetItemsProcessed(state.iterations() * chunks * kChunk * kHorizon);
