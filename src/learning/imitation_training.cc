@@ -128,18 +128,9 @@ TrainResult run_imitation_training(const TrainOptions& options, TrainProfile pro
     buffer_env.observation = DrivingObservationKind::student;
     buffer_env.privileged_teacher = true;
     auto envs = make_driving_envs(routes, buffer_env, profile.num_envs, &pool);
-    const auto t0 = Clock::now();
-    data = fill_teacher_buffer(*envs, frozen, profile.offline_teacher_steps_per_env, iql.gamma, 0.95,
-                               derive_seed(seed, {hash_name("teacher-buffer")}));
+    data = fill_teacher_buffer_reporting(*envs, frozen, profile.offline_teacher_steps_per_env, iql.gamma, 0.95,
+                                         derive_seed(seed, {hash_name("teacher-buffer")}), out_stream);
     result.teacher_buffer_steps = data->buffer.size();
-    const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    int successes = 0;
-    for (const EpisodeSummary& e : data->episodes) successes += e.success ? 1 : 0;
-    char line[200];
-    std::snprintf(line, sizeof line, "teacher buffer: %lld steps in %.1f s (%.0f steps/s), %zu episodes, %d successes",
-                  result.teacher_buffer_steps, seconds, result.teacher_buffer_steps / std::max(seconds, 1e-9),
-                  data->episodes.size(), successes);
-    say(out_stream, line);
   }
 
   DrivingEnvConfig env_config = profile.env;

@@ -63,18 +63,9 @@ TrainResult run_sac_training(const TrainOptions& options, TrainProfile profile, 
     const int steps_per_env =
         static_cast<int>(sac.teacher_fraction * double(sac.replay_capacity) / profile.num_envs);
     if (steps_per_env < 1) throw InputError("train: sac+teacher: the replay buffer is too small for one teacher step");
-    const auto t0 = Clock::now();
-    teacher_data = fill_teacher_buffer(*envs, frozen, steps_per_env, sac.gamma, 0.95,
-                                       derive_seed(sac.seed, {hash_name("teacher-buffer")}));
+    teacher_data = fill_teacher_buffer_reporting(*envs, frozen, steps_per_env, sac.gamma, 0.95,
+                                                 derive_seed(sac.seed, {hash_name("teacher-buffer")}), progress);
     result.teacher_buffer_steps = teacher_data->buffer.size();
-    const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    int successes = 0;
-    for (const EpisodeSummary& e : teacher_data->episodes) successes += e.success ? 1 : 0;
-    char line[200];
-    std::snprintf(line, sizeof line, "teacher buffer: %lld steps in %.1f s (%.0f steps/s), %zu episodes, %d successes",
-                  result.teacher_buffer_steps, seconds, result.teacher_buffer_steps / std::max(seconds, 1e-9),
-                  teacher_data->episodes.size(), successes);
-    say(progress, line);
   }
 
   DrivingEnvConfig env_config = profile.env;

@@ -201,6 +201,21 @@ nlohmann::json to_json(const TrainProfile& p) {
           {"checkpoint_every", p.checkpoint_every}};
 }
 
+TeacherData fill_teacher_buffer_reporting(VecEnv& env, TeacherPolicy& teacher, int steps_per_env, double gamma,
+                                          double lambda, uint64_t seed, std::ostream* progress) {
+  const auto t0 = Clock::now();
+  TeacherData data = fill_teacher_buffer(env, teacher, steps_per_env, gamma, lambda, seed);
+  const long long steps = data.buffer.size();
+  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  int successes = 0;
+  for (const EpisodeSummary& e : data.episodes) successes += e.success ? 1 : 0;
+  char line[200];
+  std::snprintf(line, sizeof line, "teacher buffer: %lld steps in %.1f s (%.0f steps/s), %zu episodes, %d successes",
+                steps, seconds, steps / std::max(seconds, 1e-9), data.episodes.size(), successes);
+  say(progress, line);
+  return data;
+}
+
 TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
   const std::string& method = options.method;
   if (method == "sac" || method == "sac+teacher") return run_sac_training(options, train_profile(options.profile), progress);
@@ -243,20 +258,11 @@ TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
     buffer_env.privileged_teacher = true;
     auto envs = make_driving_envs(routes, buffer_env, profile.num_envs, &pool);
     ActorCriticTeacher frozen(*teacher->network, /*privileged=*/true);
-    const auto t0 = Clock::now();
     const int teacher_steps =
         method == "ppo+bc" ? profile.ppo_bc.teacher_steps_per_env : profile.tadpo.teacher_steps_per_env;
-    teacher_data = fill_teacher_buffer(*envs, frozen, teacher_steps, ppo.gamma, ppo.gae_lambda,
-                                       derive_seed(ppo.seed, {hash_name("teacher-buffer")}));
+    teacher_data = fill_teacher_buffer_reporting(*envs, frozen, teacher_steps, ppo.gamma, ppo.gae_lambda,
+                                                 derive_seed(ppo.seed, {hash_name("teacher-buffer")}), progress);
     result.teacher_buffer_steps = teacher_data->buffer.size();
-    const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    int successes = 0;
-    for (const EpisodeSummary& e : teacher_data->episodes) successes += e.success ? 1 : 0;
-    char line[200];
-    std::snprintf(line, sizeof line, "teacher buffer: %lld steps in %.1f s (%.0f steps/s), %zu episodes, %d successes",
-                  result.teacher_buffer_steps, seconds, result.teacher_buffer_steps / std::max(seconds, 1e-9),
-                  teacher_data->episodes.size(), successes);
-    say(progress, line);
   }
 
   DrivingEnvConfig env_config = profile.env;

@@ -62,6 +62,11 @@ struct TrainProfile {
 /// The profile's training routes (the train suite and / or random ones); InputError if none.
 std::vector<DrivingRoute> profile_routes(const TrainingRoutes& routes);
 
+/// fill_teacher_buffer, timed, with one progress line ("teacher buffer: N steps in S s ..."): the
+/// step every teacher-guided method (tadpo, ppo+bc, sac+teacher, bc, iql) starts with.
+TeacherData fill_teacher_buffer_reporting(VecEnv& env, TeacherPolicy& teacher, int steps_per_env, double gamma,
+                                          double lambda, uint64_t seed, std::ostream* progress);
+
 /// "quick" or "full"; InputError listing them otherwise.
 TrainProfile train_profile(const std::string& name);
 nlohmann::json to_json(const TrainProfile& profile);
