@@ -73,7 +73,7 @@ void BM_ModelSteps(benchmark::State& state) {
     steer[i] = static_cast<float>(rng.uniform(-1, 1));
     throttle[i] = static_cast<float>(rng.uniform(-0.2, 1));
   }
-  ThreadPool pool(threads);
+  ThreadPool pool(threads, ThreadPool::Caller::works);  // as the planners run it
   std::vector<RolloutBatch> batches(threads);
   float sink = 0;
   for (auto _ : state) {

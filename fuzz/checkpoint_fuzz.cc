@@ -12,6 +12,8 @@
 #include <stdexcept>
 
 #include "core/json_reader.h"
+#include "learning/actor_critic.h"
+#include "learning/driving_observation.h"
 #include "learning/nn/checkpoint.h"
 #include "learning/nn/layers.h"
 #include "offroad/error.h"
@@ -56,7 +58,19 @@ std::string assemble(const std::string& rest, bool fix_checksum) {
 }
 
 void use(const nn::CheckpointReader& reader) {
-  reader.metadata();
+  // a driving policy's configs (load_driving_policy reads them before it builds the network)
+  const nn::TrainingMetadata metadata = reader.metadata();
+  const JsonField extra(metadata.extra, "fuzz.ckpt", "metadata.extra");
+  if (extra.is_object()) {
+    try {
+      if (extra.has("observation")) learning::validate(learning::driving_observation_config_from_json(extra["observation"]));
+    } catch (const InputError&) {
+    }
+    try {
+      if (extra.has("network")) learning::actor_critic_config_from_json(extra["network"]);
+    } catch (const InputError&) {
+    }
+  }
   for (const std::string& name : reader.module_names()) {
     std::unique_ptr<nn::Layer> layer;
     try {

@@ -151,6 +151,10 @@ void add_eval(CLI::App& app) {
   cmd->add_option("--repeats", cfg->repeats, "episodes per route (seeds K, K+1, ...)");
   cmd->add_option("--seed", *seed, "first seed K");
   cmd->add_option("--jobs", cfg->jobs, "episodes in parallel");
+  cmd->add_option("--decision-limit", cfg->episode.decision_time_limit_s,
+                  "wall-clock seconds a decision may take before its episode ends as controller_timeout (0: none)")
+      ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
   cmd->add_option("--out", *out, "output folder for run.json, episodes.jsonl and summary.json");
   auto resume = std::make_shared<std::string>();
   auto shard = std::make_shared<std::string>();
@@ -212,6 +216,10 @@ void add_table(CLI::App& app) {
   cmd->add_option("--routes", cfg->routes, "first N routes of each suite (default all)");
   cmd->add_option("--seed", *seed, "first seed");
   cmd->add_option("--jobs", cfg->jobs, "episodes in parallel");
+  cmd->add_option("--decision-limit", cfg->decision_time_limit_s,
+                  "wall-clock seconds a decision may take before its episode ends as controller_timeout (0: none)")
+      ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
   cmd->add_option("--out", cfg->out_dir, "output folder (default results/)");
   cmd->add_option("--name", cfg->name, "base name of the table files (default: table, or the row set, e.g. model_based)");
   auto resume = std::make_shared<std::string>();

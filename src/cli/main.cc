@@ -8,9 +8,23 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/commands.h"
+#include "harness/decision_watchdog.h"
 #include "harness/run_info.h"
 #include "offroad/error.h"
 #include "offroad/version.h"
+
+namespace {
+// A controller decision abandoned by the watchdog may still be running on a detached thread; the
+// normal exit would destroy globals under it, so leave without running destructors (all files are
+// written and closed by now).
+int leave(int code) {
+  if (offroad::stuck_decision_threads() > 0) {
+    std::fflush(nullptr);
+    std::_Exit(code);
+  }
+  return code;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   offroad::set_command_line(argc, argv);
@@ -36,9 +50,12 @@ int main(int argc, char** argv) {
   } catch (const offroad::InputError& e) {
     std::fprintf(stderr, "offroad: error: %s\n", e.what());
     return 2;
+  } catch (const offroad::TooManyStuckDecisions& e) {
+    std::fprintf(stderr, "offroad: error: %s\n", e.what());
+    return leave(1);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "offroad: internal error: %s\n", e.what());
-    return 1;
+    return leave(1);
   }
-  return offroad::cli::exit_code();
+  return leave(offroad::cli::exit_code());
 }

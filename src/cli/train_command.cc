@@ -19,6 +19,9 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--seed", *seed, "training seed S");
   cmd->add_option("--out", *out, "output folder (default baselines/<method>/seed<S>/)");
   cmd->add_option("--teacher", *teacher, "tadpo, ppo+bc, bc, dagger, iql, sac+teacher: teacher checkpoint (default baselines/teacher/seed<S>/policy.ckpt)");
+  cmd->add_option("--teacher-base", options->teacher_base,
+                  "teacher only: none (the policy's output is the action) or pid (a residual policy on the PID "
+                  "tracker's action on the dense waypoints); default: the profile's");
   cmd->callback([=] {
     options->seed = *seed;
     options->out = *out;

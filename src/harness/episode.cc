@@ -1,9 +1,14 @@
 #include "harness/episode.h"
 
+#include "harness/decision_watchdog.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <ctime>
+#include <optional>
+#include <stdexcept>
 
 #include "core/json_reader.h"
 #include "core/random.h"
@@ -114,8 +119,11 @@ Observation ObservationBuilder::build(World& world) {
   return obs;
 }
 
-EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> terrain, Controller& controller,
-                          uint64_t seed, const EpisodeOptions& options, const StepObserver& observer) {
+EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> terrain,
+                          std::shared_ptr<Controller> controller_ptr, uint64_t seed, const EpisodeOptions& options,
+                          const StepObserver& observer) {
+  if (!controller_ptr) throw std::invalid_argument("run_episode: no controller");
+  Controller& controller = *controller_ptr;
   using Clock = std::chrono::steady_clock;
   const auto wall_start = Clock::now();
   World world(route, terrain, options.world);
@@ -156,6 +164,10 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
   if (outcome == Outcome::none) contained("observation_spec", [&] { spec = controller.observation_spec(); });
 
   ObservationBuilder builder(spec);
+  // With a decision limit, act() runs on the watchdog's helper thread (CPU time measured there), so
+  // a call that never returns ends the episode at the limit; without one, on this thread.
+  std::optional<DecisionWatchdog> watchdog;
+  if (options.decision_time_limit_s > 0 && outcome == Outcome::none) watchdog.emplace(controller_ptr);
   double next_trace_time = 0.0;
   while (outcome == Outcome::none) {
     if (options.abandon && options.abandon->load(std::memory_order_relaxed)) throw EpisodeAbandoned();
@@ -167,9 +179,27 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
     const Observation observation = builder.build(world);
     Action action;
     const auto t0 = Clock::now();
-    const double cpu0 = thread_cpu_seconds();
-    contained("act", [&] { action = controller.act(observation); });
-    decision_cpu_seconds += thread_cpu_seconds() - cpu0;
+    if (watchdog) {
+      const DecisionWatchdog::Decision d = watchdog->act(observation, options.decision_time_limit_s, options.abandon);
+      decision_cpu_seconds += d.cpu_seconds;
+      using Status = DecisionWatchdog::Status;
+      if (d.status == Status::abandoned) throw EpisodeAbandoned();
+      if (d.status == Status::failed) {
+        outcome = Outcome::controller_error;
+        detail = "act: " + d.error;
+      } else if (d.status == Status::timed_out) {
+        outcome = Outcome::controller_timeout;
+        char limit[32];
+        std::snprintf(limit, sizeof limit, "%g", options.decision_time_limit_s);
+        detail = std::string("decision did not return within the limit ") + limit + " s (its thread was abandoned)";
+      } else {
+        action = d.action;
+      }
+    } else {
+      const double cpu0 = thread_cpu_seconds();
+      contained("act", [&] { action = controller.act(observation); });
+      decision_cpu_seconds += thread_cpu_seconds() - cpu0;
+    }
     const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     decision_seconds += seconds;
     ++record.decisions;

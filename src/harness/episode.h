@@ -53,7 +53,8 @@ EpisodeRecord record_from_json(const nlohmann::json& j, const std::string& where
 struct EpisodeOptions {
   WorldOptions world;
   /// Per-decision wall-clock limit in seconds (0: none). Exceeding it ends the episode as
-  /// controller_timeout.
+  /// controller_timeout, also when act() never returns (decision_watchdog.h); while it waits for a
+  /// decision the episode polls `abandon` every 50 ms.
   double decision_time_limit_s = 0.0;
   /// When it becomes true (a second Ctrl-C), the episode stops at its next control step and
   /// run_episode throws EpisodeAbandoned: an unfinished episode has no record.
@@ -70,9 +71,12 @@ using StepObserver = std::function<void(const World& world, const Observation& o
                                         const Controller& controller)>;
 
 /// Runs one episode to its end. Controller faults (exceptions, non-finite actions, timeouts) end the
-/// episode with a controller_* outcome; they are never propagated.
-EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> terrain, Controller& controller,
-                          uint64_t seed, const EpisodeOptions& options = {}, const StepObserver& observer = {});
+/// episode with a controller_* outcome; they are never propagated. The controller is shared because
+/// with a decision limit a call that never returns keeps it alive on an abandoned thread
+/// (decision_watchdog.h); that path throws TooManyStuckDecisions once too many are stuck.
+EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> terrain,
+                          std::shared_ptr<Controller> controller, uint64_t seed, const EpisodeOptions& options = {},
+                          const StepObserver& observer = {});
 
 /// Builds the observation a controller asked for: the world's part plus camera images.
 class ObservationBuilder {

@@ -1,5 +1,7 @@
 #include "harness/evaluation.h"
 
+#include "harness/decision_watchdog.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -231,8 +233,11 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
   std::mutex mutex;
   size_t finished = 0;
   const auto start = std::chrono::steady_clock::now();
+  std::string fatal;  // TooManyStuckDecisions: the run stops, what finished is kept
+  std::atomic<bool> fatal_stop{false};
   pool.parallel_for(todo.size(), [&](size_t t, int) {
     if (config.stop && config.stop->stop.load()) return;
+    if (fatal_stop.load()) return;
     const size_t j = todo[t];
     const Job& job = jobs[j];
     const Route& route = suite.routes[job.route_index];
@@ -249,10 +254,15 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
       record.detail = detail;
     };
     try {
-      auto controller = registry.create(config.controller, config.controller_config);
-      record = run_episode(route, terrains[job.route_index], *controller, job.seed, episode_options);
+      std::shared_ptr<Controller> controller = registry.create(config.controller, config.controller_config);
+      record = run_episode(route, terrains[job.route_index], controller, job.seed, episode_options);
     } catch (const EpisodeAbandoned&) {
       return;  // a second interrupt: not recorded, a resume runs it again
+    } catch (const TooManyStuckDecisions& e) {
+      std::lock_guard lock(mutex);
+      if (fatal.empty()) fatal = e.what();
+      fatal_stop = true;
+      return;  // not recorded: a resume runs it again
     } catch (const std::exception& e) {
       world_failed(e.what());
     } catch (...) {
@@ -307,6 +317,10 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
     write_episode_log(episodes_path, result.records);
     write_file_atomic(config.out_dir / "summary.json", result.summary.dump(2) + "\n");
   }
+  if (!fatal.empty())
+    throw TooManyStuckDecisions(config.controller + ": " + fatal + " (" + std::to_string(result.records.size()) +
+                             " finished episodes kept" +
+                             (writes_files ? " in " + episodes_path.string() + "; --resume continues" : std::string()) + ")");
   return result;
 }
 

@@ -18,6 +18,10 @@
 
 namespace offroad {
 
+/// Default per-decision wall-clock limit of `offroad eval` and `offroad table` (seconds): a hundred
+/// times the slowest bundled controller's decision on a loaded machine.
+constexpr double kDefaultDecisionLimit = 10.0;
+
 struct EvalConfig {
   std::string controller;
   nlohmann::json controller_config = nlohmann::json::object();
@@ -38,7 +42,13 @@ struct EvalConfig {
   size_t first_episode_index = 0;
   /// Polled before each episode (stop) and during it (abandon); nullptr: run to the end.
   StopRequest* stop = nullptr;
-  EpisodeOptions episode;
+  /// decision_time_limit_s defaults to kDefaultDecisionLimit: a decision that hangs ends its episode
+  /// instead of the run.
+  EpisodeOptions episode = [] {
+    EpisodeOptions o;
+    o.decision_time_limit_s = kDefaultDecisionLimit;
+    return o;
+  }();
   bool progress = true;       ///< a line per finished episode on stderr
   /// Optional hook after each finished episode (the record is already written to disk).
   std::function<void(const EpisodeRecord&)> on_episode;

@@ -3,12 +3,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <iomanip>
+#include <map>
 #include <sstream>
 
 #include "core/json_reader.h"
 #include "core/paths.h"
 #include "harness/evaluation.h"
+#include "harness/figures.h"
 #include "harness/mpi_shard.h"
 #include "harness/run_info.h"
 #include "offroad/error.h"
@@ -89,6 +92,16 @@ std::vector<TableRow> select_rows(const std::vector<TableRow>& rows, const std::
 
 namespace {
 // The table's markdown and csv from its json; writes <base>.{md,json,csv} and returns the markdown.
+// A row whose every episode ended as controller_error did not run at all (a missing checkpoint, a
+// controller that throws on every call): its zeros would read as measured results, so the table
+// reports it as failed instead, with the first episode's message.
+std::string unusable_row_reason(const std::vector<EpisodeRecord>& records) {
+  if (records.empty()) return {};
+  for (const EpisodeRecord& r : records)
+    if (r.outcome != Outcome::controller_error) return {};
+  return "every episode ended as controller_error (" + records.front().route + ": " + records.front().detail + ")";
+}
+
 std::string write_table_files(const nlohmann::json& table, const std::filesystem::path& base) {
   const int repeats = table["repeats"].get<int>();
   const std::vector<std::string> suites = table["suites"].get<std::vector<std::string>>();
@@ -153,6 +166,45 @@ std::string write_table_files(const nlohmann::json& table, const std::filesystem
 
 std::filesystem::path row_run_dir(const std::filesystem::path& table_dir, const std::string& row, const std::string& suite) {
   return table_dir / "runs" / row / suite;
+}
+
+// routes_<suite>.png for each suite (records[suite][row]) and learning_curves.png into out_dir;
+// returns ", <file>" for each file written. A learned method (baselines/<controller>/) is drawn in
+// the colour of the first row that runs it. The table's own files are already written, so a figure
+// that cannot be drawn is a warning, never the table's failure.
+std::string write_table_figures(const std::filesystem::path& out_dir, const std::vector<std::string>& suites,
+                                int routes, const std::vector<std::string>& labels,
+                                const std::vector<std::string>& controllers,
+                                const std::vector<std::vector<std::vector<EpisodeRecord>>>& records) {
+  std::string written;
+  // draw() returns false when there is nothing to draw
+  auto attempt = [&](const std::filesystem::path& file, const std::function<bool()>& draw) {
+    try {
+      if (draw()) written += ", " + file.string();
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "warning: %s not written: %s\n", file.string().c_str(), e.what());
+    }
+  };
+  for (size_t k = 0; k < suites.size(); ++k) {
+    // a suite given as a path ("my/suite.json") is named by its file's stem
+    const auto file = out_dir / ("routes_" + std::filesystem::path(suites[k]).stem().string() + ".png");
+    attempt(file, [&] {
+      Suite suite = load_suite(suites[k]);
+      if (routes >= 0 && suite.routes.size() > static_cast<size_t>(routes)) suite.routes.resize(routes);
+      write_route_maps(suite, labels, records[k], file);
+      return true;
+    });
+  }
+  const auto file = out_dir / "learning_curves.png";
+  attempt(file, [&] {
+    const auto baselines = data_path("baselines");
+    if (read_learning_curves(baselines).empty()) return false;  // no learned method (not an error)
+    std::map<std::string, size_t> colour_of;
+    for (size_t i = 0; i < controllers.size(); ++i) colour_of.emplace(controllers[i], i);
+    write_learning_curves(baselines, file, colour_of);
+    return true;
+  });
+  return written;
 }
 }  // namespace
 
@@ -219,9 +271,13 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
   result.episodes_expected = static_cast<int>(
       table_episodes > static_cast<size_t>(shard.index) ? (table_episodes - 1 - shard.index) / shard.count + 1 : 0);
   nlohmann::json json_rows = nlohmann::json::array();
+  // [suite][row], for the route maps
+  std::vector<std::vector<std::vector<EpisodeRecord>>> records(config.suites.size(),
+                                                               std::vector<std::vector<EpisodeRecord>>(rows.size()));
   const auto start = std::chrono::steady_clock::now();
   size_t done = 0, offset = 0;
   for (const auto& row : rows) {
+    const size_t row_index = json_rows.size();
     nlohmann::json jr = {{"name", row.name}, {"label", row.label}, {"controller", row.controller},
                          {"config", row.config}, {"paper", paper_numbers(paper_tables, row.paper)}};
     nlohmann::json categories = nlohmann::json::object();
@@ -240,6 +296,7 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
         eval.repeats = config.repeats;
         eval.seed = config.seed;
         eval.jobs = config.jobs;
+        eval.episode.decision_time_limit_s = config.decision_time_limit_s;
         eval.out_dir = row_run_dir(config.out_dir, row.name, suite);
         std::error_code ec;
         eval.resume = config.resume && std::filesystem::exists(eval.out_dir / "run.json", ec);
@@ -250,7 +307,12 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
         const EvalResult r = run_evaluation(eval, registry);
         result.episodes_done += static_cast<int>(r.records.size());
         result.partial = r.partial;
+        if (const std::string reason = unusable_row_reason(r.records); !reason.empty() && !r.partial) {
+          error = reason;
+          break;
+        }
         categories[r.summary["category"].get<std::string>()] = to_json(r.metrics);
+        records[k][row_index] = r.records;
       } catch (const std::exception& e) {
         error = e.what();
         break;
@@ -282,6 +344,13 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
   const auto base = config.out_dir / name;
   if (group.rank == 0) result.markdown = write_table_files(result.json, base);
   result.files_written = base.string() + ".{md,json,csv}";
+  // a shard's records are a slice of every route's; its merge draws the whole table
+  if (group.rank == 0 && (group.size > 1 || config.shard.whole())) {
+    std::vector<std::string> labels, controllers;
+    for (const auto& row : rows) labels.push_back(row.label), controllers.push_back(row.controller);
+    result.files_written +=
+        write_table_figures(config.out_dir, config.suites, config.routes, labels, controllers, records);
+  }
   return result;
 }
 
@@ -320,7 +389,12 @@ TableResult merge_tables(const std::filesystem::path& out, const std::vector<std
   const JsonField suites = fields["suites"];
   TableResult result;
   nlohmann::json json_rows = nlohmann::json::array();
+  std::vector<std::vector<std::vector<EpisodeRecord>>> records(suites.size(),
+                                                               std::vector<std::vector<EpisodeRecord>>(table_rows.size()));
+  std::vector<std::string> labels, controllers;
   for (size_t i = 0; i < table_rows.size(); ++i) {
+    labels.push_back(table_rows.at(i).string_or("label", table_rows.at(i)["name"].string()));
+    controllers.push_back(table_rows.at(i)["controller"].string());
     nlohmann::json jr = table_rows.at(i).raw();
     const std::string row = table_rows.at(i)["name"].string();
     jr.erase("error");
@@ -339,9 +413,17 @@ TableResult merge_tables(const std::filesystem::path& out, const std::vector<std
       }
       // a failed row has the runs of the suites before its failure, as in a single run
       if (jr.contains("error") && !finished_everywhere) continue;
-      const EvalResult r = merge_evaluations(row_run_dir(out, row, suite), runs);
+      EvalResult r = merge_evaluations(row_run_dir(out, row, suite), runs);
       result.episodes_done += static_cast<int>(r.records.size());
+      if (const std::string reason = unusable_row_reason(r.records); !reason.empty()) {
+        if (!jr.contains("error")) {
+          jr["error"] = reason;
+          ++result.failed_rows;
+        }
+        break;
+      }
       jr["categories"][r.summary["category"].get<std::string>()] = to_json(r.metrics);
+      records[k][i] = std::move(r.records);
     }
     json_rows.push_back(jr);
   }
@@ -358,6 +440,9 @@ TableResult merge_tables(const std::filesystem::path& out, const std::vector<std
   const auto base = out / name;
   result.markdown = write_table_files(result.json, base);
   result.files_written = base.string() + ".{md,json,csv}";
+  result.files_written += write_table_figures(out, identity["suites"].get<std::vector<std::string>>(),
+                                              static_cast<int>(fields["routes"].integer(-1)), labels, controllers,
+                                              records);
   return result;
 }
 

@@ -1,5 +1,6 @@
 // `offroad table`: rows (baselines/rows.json) x the three test suites -> results/<name>.{md,json,csv},
-// with the paper's numbers (baselines/paper_tables.json) beside ours.
+// with the paper's numbers (baselines/paper_tables.json) beside ours, and its pictures
+// (harness/figures.h): results/routes_<suite>.png and results/learning_curves.png.
 #pragma once
 
 #include <filesystem>
@@ -8,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "harness/evaluation.h"
 #include "harness/run_files.h"
 #include "harness/stop_request.h"
 #include "offroad/registry.h"
@@ -40,6 +42,8 @@ struct TableConfig {
   int routes = -1;
   uint64_t seed = 0;
   int jobs = 2;
+  /// Per-decision wall-clock limit (seconds, 0: none): EpisodeOptions::decision_time_limit_s.
+  double decision_time_limit_s = kDefaultDecisionLimit;
   std::filesystem::path out_dir = "results";
   /// Base name of the files; empty: "table" for all rows, the row set's name ("model_based") for a
   /// set, "table_custom" for a list of rows.
@@ -66,11 +70,13 @@ struct TableResult {
 };
 
 /// Evaluates every selected row on every suite. A row that fails (unknown controller, an exception)
-/// is reported in the table and the other rows still run.
+/// is reported in the table and the other rows still run. A finished run that is not a shard then
+/// draws routes_<suite>.png per suite and learning_curves.png (from data_path("baselines")) into
+/// out_dir; a picture that cannot be drawn is a warning on stderr, not a failure.
 TableResult run_table(const TableConfig& config, const ControllerRegistry& registry);
 
 /// Combines the output folders of a table's shards into `out` as one run: every row's runs
-/// (merge_evaluations) and the table files. Throws InputError naming the folder and field when the
+/// (merge_evaluations), the table files and the pictures (as run_table draws them). Throws InputError naming the folder and field when the
 /// shards come from different tables, or the episodes that are missing or recorded twice.
 TableResult merge_tables(const std::filesystem::path& out, const std::vector<std::filesystem::path>& shard_dirs);
 

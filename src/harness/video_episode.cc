@@ -141,12 +141,12 @@ EpisodeRecord paint_episode(const Route& route, const std::string& suite, const 
                             const nlohmann::json& controller_config, uint64_t seed, const EpisodeOptions& options,
                             const VideoStyle& style, const ControllerRegistry& registry,
                             const std::function<void(cv::Mat)>& sink) {
-  auto controller = registry.create(controller_name, controller_config);
+  std::shared_ptr<Controller> controller = registry.create(controller_name, controller_config);
   auto terrain = std::make_shared<const Terrain>(generate_terrain(route.terrain));
   EpisodePainter painter(style);
   auto observer = [&](const World& world, const Observation& observation, const Action& action,
                       const Controller& c) { sink(painter.paint(world, observation, action, c)); };
-  EpisodeRecord record = run_episode(route, terrain, *controller, seed, options, observer);
+  EpisodeRecord record = run_episode(route, terrain, controller, seed, options, observer);
   record.suite = suite;
   if (!painter.painted()) {
     // the controller failed before the first step: show the start, so the video is not empty

@@ -1,6 +1,6 @@
 file(GLOB SOURCES CONFIGURE_DEPENDS *.cc nn/*.cc)
 add_library(offroad_learning OBJECT ${SOURCES})
-target_link_libraries(offroad_learning PUBLIC offroad_core offroad_terrain offroad_scenario offroad_sim offroad_render offroad_planning
+target_link_libraries(offroad_learning PUBLIC offroad_core offroad_terrain offroad_scenario offroad_sim offroad_render offroad_control offroad_planning
                                               opencv_core opencv_imgproc opencv_imgcodecs)
 
 # Checkpoints record the source revision; taken at configure time (re-run cmake to refresh it).

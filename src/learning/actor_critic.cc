@@ -25,12 +25,14 @@ nlohmann::json to_json(const ActorCriticConfig& config) {
           {"activation", nn::activation_name(config.activation)},
           {"initial_log_std", config.initial_log_std},
           {"normalize_observations", config.normalize_observations},
+          {"base_action_offset", config.base_action_offset},
           {"encoder", {{"convs", convs}, {"features", config.encoder.features},
                        {"activation", nn::activation_name(config.encoder.activation)}}}};
 }
 
 ActorCriticConfig actor_critic_config_from_json(const JsonField& field) {
-  field.expect_only({"actor_hidden", "critic_hidden", "activation", "initial_log_std", "normalize_observations", "encoder"});
+  field.expect_only({"actor_hidden", "critic_hidden", "activation", "initial_log_std", "normalize_observations",
+                     "base_action_offset", "encoder"});
   ActorCriticConfig config;
   if (field.has("actor_hidden")) config.actor_hidden = int_list_from(field["actor_hidden"]);
   if (field.has("critic_hidden")) config.critic_hidden = int_list_from(field["critic_hidden"]);
@@ -38,6 +40,8 @@ ActorCriticConfig actor_critic_config_from_json(const JsonField& field) {
     config.activation = nn::parse_activation(field["activation"].string(), field.path() + ".activation");
   config.initial_log_std = field.number_or("initial_log_std", config.initial_log_std, -10.0, 5.0);
   config.normalize_observations = field.boolean_or("normalize_observations", config.normalize_observations);
+  config.base_action_offset =
+      static_cast<int>(field.integer_or("base_action_offset", config.base_action_offset, -1, 1 << 24));
   if (field.has("encoder")) {
     const JsonField e = field["encoder"];
     e.expect_only({"convs", "features", "activation"});
@@ -69,6 +73,10 @@ ActorCritic::ActorCritic(const ObservationLayout& layout, int action_size, const
   if (layout.vector_size < 0 || layout.image_size() < 0) throw InputError("actor-critic: negative observation size");
   if (layout.vector_size == 0 && !layout.has_image())
     throw InputError("actor-critic: the observation has neither a vector nor an image part");
+  if (config.base_action_offset >= 0 && config.base_action_offset + action_size > layout.vector_size)
+    throw InputError("actor-critic: base_action_offset " + std::to_string(config.base_action_offset) + " + " +
+                     std::to_string(action_size) + " actions exceeds the vector observation (" +
+                     std::to_string(layout.vector_size) + ")");
   Rng rng(derive_seed(seed, {hash_name("actor-critic")}));
   int features = layout.vector_size;
   if (layout.has_image()) {
@@ -87,7 +95,12 @@ ActorCritic::ActorCritic(const ObservationLayout& layout, int action_size, const
 nn::Matrix ActorCritic::normalize(const nn::Matrix& raw_vector) const {
   OFFROAD_CHECK(raw_vector.rows() == layout_.vector_size, "vector observation has the wrong size");
   if (!config_.normalize_observations || layout_.vector_size == 0) return raw_vector;
-  return normalizer_.normalize(raw_vector);
+  nn::Matrix x = normalizer_.normalize(raw_vector);
+  // the base action is added to the mean as it is, whatever the statistics (rollout and update agree)
+  if (config_.base_action_offset >= 0)
+    x.middleRows(config_.base_action_offset, action_size()) =
+        raw_vector.middleRows(config_.base_action_offset, action_size());
+  return x;
 }
 
 void ActorCritic::update_normalizer(const nn::Matrix& raw_vector) {
@@ -111,6 +124,8 @@ ActorCriticOutput ActorCritic::forward(const nn::Matrix& vector, const nn::Matri
   const nn::Matrix x = features(vector, image, tape ? &tape->encoder : nullptr);
   ActorCriticOutput out;
   out.mean = actor_.forward(x, tape ? &tape->actor : nullptr);
+  // the base is constant in the parameters: backward() is unchanged
+  if (config_.base_action_offset >= 0) out.mean += vector.middleRows(config_.base_action_offset, action_size());
   if (with_value) out.value = critic_.forward(x, tape ? &tape->critic : nullptr);
   if (tape) tape->has_critic = with_value;
   return out;

@@ -23,6 +23,10 @@ struct ActorCriticConfig {
   double initial_log_std = 0.0;
   /// Standardise the vector observation with running statistics (updated during rollouts).
   bool normalize_observations = true;
+  /// >= 0: a residual policy. The action_size vector features from this index are a base action
+  /// (e.g. the PID tracker's, TeacherBase::pid): they bypass the normaliser and are added to the
+  /// policy mean, so the network learns a correction and starts (last layer gain 0.01) at the base.
+  int base_action_offset = -1;
   /// Used only when the observation layout has an image (its channels/height/width are taken from
   /// the layout).
   nn::CnnEncoderConfig encoder;

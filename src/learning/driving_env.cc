@@ -168,6 +168,7 @@ EnvStep DrivingEnv::step(const std::vector<float>& action) {
   const double ds = a.steer - previous.steer, dt = a.throttle - previous.throttle;
   out.reward = w.progress_coef * (progress - last_progress_) +
                w.speed_coef * std::clamp(speed, 0.0, w.target_speed) / w.target_speed -
+               w.overspeed_coef * std::max(0.0, speed - w.target_speed) -
                w.collision_coef * result.new_collisions - w.smoothness_coef * (ds * ds + dt * dt);
   last_progress_ = progress;
   switch (result.outcome) {
@@ -178,10 +179,13 @@ EnvStep DrivingEnv::step(const std::vector<float>& action) {
       out.terminated = out.success = true;
       break;
     case Outcome::timeout:
-    case Outcome::stuck:
       out.reward -= w.timeout_penalty;
       out.truncated = true;
       break;
+    // Stuck (no progress for the World's stuck window) is a failure like a rollover. As a bootstrapped
+    // truncation (session 3's first runs) it cost only the timeout penalty, and a teacher facing a
+    // failure penalty of 15 learned to stop where driving on looked risky: 7 of its 10 test failures.
+    case Outcome::stuck:
     default:
       out.reward -= w.failure_penalty;
       out.terminated = true;
@@ -198,6 +202,14 @@ std::unique_ptr<ThreadedVecEnv> make_driving_envs(std::shared_ptr<const std::vec
   std::vector<std::unique_ptr<Env>> envs;
   for (int i = 0; i < num_envs; ++i) envs.push_back(std::make_unique<DrivingEnv>(routes, config, grids, worlds));
   return std::make_unique<ThreadedVecEnv>(std::move(envs), pool);
+}
+
+nlohmann::json to_json(const DrivingRewardConfig& w) {
+  return {{"progress_coef", w.progress_coef},     {"speed_coef", w.speed_coef},
+          {"target_speed", w.target_speed},       {"overspeed_coef", w.overspeed_coef},
+          {"collision_coef", w.collision_coef},   {"smoothness_coef", w.smoothness_coef},
+          {"success_bonus", w.success_bonus},     {"failure_penalty", w.failure_penalty},
+          {"timeout_penalty", w.timeout_penalty}};
 }
 
 }  // namespace offroad::learning

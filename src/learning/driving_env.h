@@ -4,11 +4,12 @@
 // Reward per control step (coefficients in DrivingRewardConfig, documented in docs/learning.md):
 //   progress_coef * (progress_t - progress_{t-1})        metres along the reference path
 // + speed_coef * clamp(speed, 0, target_speed) / target_speed
+// - overspeed_coef * max(0, speed - target_speed)          m/s over the target
 // - collision_coef * new obstacle contacts
 // - smoothness_coef * |a_t - a_{t-1}|^2
 // + success_bonus                                        on success (terminated)
-// - failure_penalty                                      on rollover / damage / out_of_bounds / sim_unstable (terminated)
-// - timeout_penalty                                      on timeout / stuck (truncated: bootstrapped)
+// - failure_penalty                                      on rollover / damage / stuck / out_of_bounds / sim_unstable (terminated)
+// - timeout_penalty                                      on timeout (truncated: bootstrapped)
 #pragma once
 
 #include <map>
@@ -17,6 +18,8 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "learning/driving_observation.h"
 #include "learning/vec_env.h"
@@ -47,13 +50,21 @@ std::vector<DrivingRoute> random_routes(const std::string& preset, int count, in
 struct DrivingRewardConfig {
   double progress_coef = 0.2;
   double speed_coef = 0.01;
-  double target_speed = 8.0;
+  /// The planners' speed (MPPI-d + PID drives 6-7 m/s). Progress pays 0.2 x speed x 0.1 s per step,
+  /// so without a cap faster is always better; overspeed_coef 0.05 makes the best steady speed the
+  /// target (at 10 m/s the net per-step reward is 0.05, at 7 m/s 0.14).
+  double target_speed = 7.0;
+  double overspeed_coef = 0.05;
   double collision_coef = 1.0;
   double smoothness_coef = 0.05;
   double success_bonus = 5.0;
-  double failure_penalty = 5.0;
+  /// Session 2's teacher (penalty 5, no speed cap) drove 9-11 m/s and failed 40% of routes on
+  /// collisions and rollovers: a crash late in a route cost less than the progress speed bought.
+  double failure_penalty = 15.0;
   double timeout_penalty = 2.0;
 };
+
+nlohmann::json to_json(const DrivingRewardConfig& reward);
 
 /// Which observation is the env's main (vector + image) observation.
 enum class DrivingObservationKind { teacher, student };

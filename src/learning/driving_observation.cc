@@ -17,6 +17,7 @@ float clampf(double x, double limit) { return static_cast<float>(std::clamp(x, -
 
 const char* dense_name(DenseSource s) { return s == DenseSource::mppi ? "mppi" : "reference"; }
 const char* sparse_name(SparseSource s) { return s == SparseSource::mppi ? "mppi" : "reference"; }
+const char* base_name(TeacherBase b) { return b == TeacherBase::pid ? "pid" : "none"; }
 
 // The path beyond `points`' end continued along `reference` from the end's projection, so a short
 // plan (a slow vehicle's) still gives waypoints as far ahead as the observation reaches.
@@ -34,6 +35,7 @@ nlohmann::json to_json(const DrivingObservationConfig& c) {
   return {{"dense_points", c.dense_points},
           {"dense_spacing_m", c.dense_spacing_m},
           {"dense_source", dense_name(c.dense_source)},
+          {"teacher_base", base_name(c.teacher_base)},
           {"dense_budget", c.dense_budget},
           {"dense_replan_period_s", c.dense_replan_period_s},
           {"height_patch_size", c.height_patch_size},
@@ -51,7 +53,7 @@ nlohmann::json to_json(const DrivingObservationConfig& c) {
 }
 
 DrivingObservationConfig driving_observation_config_from_json(const JsonField& f) {
-  f.expect_only({"dense_points", "dense_spacing_m", "dense_source", "dense_budget", "dense_replan_period_s",
+  f.expect_only({"dense_points", "dense_spacing_m", "dense_source", "teacher_base", "dense_budget", "dense_replan_period_s",
                  "height_patch_size", "height_patch_resolution_m", "camera_size", "frame_stack", "max_depth_m",
                  "sparse_points", "sparse_spacing_m", "sparse_source", "sparse_budget", "sparse_replan_period_s",
                  "sparse_deviation_m", "sparse_min_replan_interval_s"});
@@ -61,6 +63,10 @@ DrivingObservationConfig driving_observation_config_from_json(const JsonField& f
   const std::string dense = f.string_or("dense_source", dense_name(c.dense_source));
   if (dense != "mppi" && dense != "reference") f["dense_source"].fail("must be \"mppi\" or \"reference\"");
   c.dense_source = dense == "mppi" ? DenseSource::mppi : DenseSource::reference;
+  // absent in checkpoints written before it existed: those teachers have no base
+  const std::string base = f.string_or("teacher_base", base_name(c.teacher_base));
+  if (base != "none" && base != "pid") f["teacher_base"].fail("must be \"none\" or \"pid\"");
+  c.teacher_base = base == "pid" ? TeacherBase::pid : TeacherBase::none;
   c.dense_budget = f.integer_or("dense_budget", c.dense_budget, 1, 1LL << 40);
   c.dense_replan_period_s = f.number_or("dense_replan_period_s", c.dense_replan_period_s, 0.01, 60.0);
   c.height_patch_size = static_cast<int>(f.integer_or("height_patch_size", c.height_patch_size, 1, 1000));
@@ -89,7 +95,11 @@ void validate(const DrivingObservationConfig& c) {
 }
 
 int teacher_observation_size(const DrivingObservationConfig& c) {
-  return kProprioception + 2 * c.dense_points + 3 + c.height_patch_size * c.height_patch_size;
+  return kProprioception + 2 * c.dense_points + 3 + c.height_patch_size * c.height_patch_size +
+         (c.teacher_base == TeacherBase::pid ? 2 : 0);
+}
+int teacher_base_offset(const DrivingObservationConfig& c) {
+  return c.teacher_base == TeacherBase::pid ? teacher_observation_size(c) - 2 : -1;
 }
 int student_vector_size(const DrivingObservationConfig& c) { return kProprioception + 2 * c.sparse_points; }
 
@@ -161,6 +171,14 @@ void DrivingObserver::reset(const EpisodeContext& context) {
   if (dense_planner_) dense_planner_->reset(grid_for(*dense_planner_), vehicle_, derive_seed(context.seed, {1}));
   if (sparse_planner_) sparse_planner_->reset(grid_for(*sparse_planner_), vehicle_, derive_seed(context.seed, {2}));
   have_dense_ = have_sparse_ = false;
+  if (teacher_ && config_.teacher_base == TeacherBase::pid) {
+    Parameters defaults;
+    PidTracker::declare(defaults);
+    tracker_.configure(defaults);
+    tracker_.reset(vehicle_, context.control_dt);
+    tracker_.set_path(reference_.points());
+    tracker_speed_ = -1.0;
+  }
   first_frame_ = true;
   dense_path_.clear();
   dense_polyline_ = Polyline();
@@ -188,6 +206,15 @@ void DrivingObserver::update_dense(const Observation& observation) {
   request.goal = route_->goal;
   request.time = time;
   const Plan plan = dense_planner_->plan(request);
+  if (config_.teacher_base == TeacherBase::pid && !plan.waypoints.empty()) {
+    // as mppi-d+pid follows its plan (planner_controllers.cc)
+    tracker_.set_path(plan.waypoints);
+    if (!plan.trajectory.empty()) {
+      const size_t ahead = std::min(plan.trajectory.size() - 1,
+                                    static_cast<size_t>(std::lround(1.0 / dense_planner_->model().config().dt)));
+      tracker_speed_ = plan.trajectory[ahead].speed;
+    }
+  }
   dense_path_ = continue_along(plan.waypoints, reference_, config_.dense_spacing_m);
   dense_polyline_ = Polyline(dense_path_);
   dense_progress_ = 0.0;
@@ -223,7 +250,7 @@ std::vector<float> proprioception_features(const Observation& obs) {
 }
 
 std::vector<float> teacher_features(const DrivingObservationConfig& config, const Observation& obs,
-                                    const std::vector<Vec2>& dense_points, Vec2 goal_world) {
+                                    const std::vector<Vec2>& dense_points, Vec2 goal_world, const Action* base) {
   std::vector<float> v = proprioception_features(obs);
   v.reserve(teacher_observation_size(config));
   OFFROAD_CHECK(static_cast<int>(dense_points.size()) == config.dense_points, "dense point count");
@@ -242,6 +269,11 @@ std::vector<float> teacher_features(const DrivingObservationConfig& config, cons
   if (static_cast<int>(obs.height_patch.heights.size()) != config.height_patch_size * config.height_patch_size)
     throw std::logic_error("internal error: the observation has no height patch of the configured size");
   for (float h : obs.height_patch.heights) v.push_back(clampf(h / 2.0, 5.0));
+  if (config.teacher_base == TeacherBase::pid) {
+    if (!base) throw std::logic_error("internal error: a teacher with a tracker base needs the base action");
+    v.push_back(clampf(base->steer, 1.0));
+    v.push_back(clampf(base->throttle, 1.0));
+  }
   OFFROAD_CHECK(static_cast<int>(v.size()) == teacher_observation_size(config), "teacher observation size");
   return v;
 }
@@ -255,6 +287,10 @@ std::vector<float> DrivingObserver::teacher_vector(const Observation& obs) {
   } else {
     dense_progress_ = dense_polyline_.project(p, dense_progress_ - 2.0, dense_progress_ + 20.0);
     points = dense_polyline_.resample(dense_progress_, config_.dense_spacing_m, config_.dense_points);
+  }
+  if (config_.teacher_base == TeacherBase::pid) {
+    const Action base = tracker_.track(obs.state, tracker_speed_);
+    return teacher_features(config_, obs, points, route_->goal, &base);
   }
   return teacher_features(config_, obs, points, route_->goal);
 }

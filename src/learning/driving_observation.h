@@ -22,6 +22,7 @@
 #include "learning/vec_env.h"
 #include "offroad/controller.h"
 #include "offroad/observation.h"
+#include "control/pid_tracker.h"
 #include "planning/mppi.h"
 #include "planning/sparse_planner.h"
 
@@ -41,12 +42,22 @@ enum class SparseSource {
   mppi,       ///< MPPI-s's waypoints (replanned every sparse_replan_period_s or when strayed from)
 };
 
+/// What the teacher's policy adds its output to.
+enum class TeacherBase {
+  none,  ///< the policy's output is the action (the paper's teacher)
+  /// The PID tracker's action on the dense guidance (what mppi-d+pid would do) is appended to the
+  /// teacher vector, and the policy's mean is that action plus the network's output: a residual
+  /// policy (Silver et al. 2018; Johannink et al. 2019). Departure from the paper, see docs/learning.md.
+  pid,
+};
+
 /// Everything that shapes the two observations. Stored in every checkpoint, so a controller
 /// rebuilds exactly what the policy was trained on.
 struct DrivingObservationConfig {
   int dense_points = 10;
   double dense_spacing_m = 3.0;
   DenseSource dense_source = DenseSource::mppi;
+  TeacherBase teacher_base = TeacherBase::none;
   /// MPPI-d model steps per plan. Departure from the paper: training plans at the real-time budget
   /// (1/16 of the default), since the full budget holds the teacher to ~180 env steps/s on two cores
   /// against ~720 (docs/learning.md); the `teacher` controller plans at the full budget at test time.
@@ -73,8 +84,11 @@ DrivingObservationConfig driving_observation_config_from_json(const JsonField& f
 /// Throws InputError if a size or spacing is not positive.
 void validate(const DrivingObservationConfig& config);
 
-/// Values in the teacher vector: proprioception + 2 per dense point + goal (3) + the height patch.
+/// Values in the teacher vector: proprioception + 2 per dense point + goal (3) + the height patch
+/// (+ the base action's 2 with teacher_base pid, last).
 int teacher_observation_size(const DrivingObservationConfig& config);
+/// Where the base action sits in the teacher vector (teacher_base pid), else -1.
+int teacher_base_offset(const DrivingObservationConfig& config);
 /// Values in the student vector: proprioception + 2 per sparse waypoint.
 int student_vector_size(const DrivingObservationConfig& config);
 /// The student image: frame_stack x camera_size x camera_size.
@@ -86,9 +100,9 @@ std::vector<float> proprioception_features(const Observation& observation);
 /// The teacher vector for one state: proprioception, `dense_points` (world frame, config.dense_points
 /// of them, dense_spacing_m apart ahead of the vehicle), the goal, and observation.height_patch (which
 /// must have config.height_patch_size^2 samples). DrivingObserver and the teacher's rollout prior in
-/// RL+MPPI (teacher_prior.h) both call it.
+/// RL+MPPI (teacher_prior.h) both call it. `base` is the base action (required with teacher_base pid).
 std::vector<float> teacher_features(const DrivingObservationConfig& config, const Observation& observation,
-                                    const std::vector<Vec2>& dense_points, Vec2 goal);
+                                    const std::vector<Vec2>& dense_points, Vec2 goal, const Action* base = nullptr);
 
 /// Planning grids shared by every observer on the same terrain (building one samples the whole map).
 /// Thread-safe.
@@ -144,6 +158,8 @@ class DrivingObserver {
   Polyline reference_;
   double reference_progress_ = 0.0;
   std::unique_ptr<MppiPlanner> dense_planner_;
+  PidTracker tracker_;             ///< teacher_base pid: follows the dense guidance
+  double tracker_speed_ = -1.0;    ///< the plan's speed about a second ahead (-1: the tracker's own)
   std::unique_ptr<SparsePlanner> sparse_planner_;
   bool have_dense_ = false, have_sparse_ = false, first_frame_ = true;
   double dense_time_ = 0.0, sparse_time_ = 0.0;

@@ -26,7 +26,8 @@ TeacherRolloutPolicy::TeacherRolloutPolicy(std::shared_ptr<const DrivingPolicy> 
   OFFROAD_CHECK(policy_ && policy_->role == PolicyRole::teacher, "TeacherRolloutPolicy needs a teacher policy");
 }
 
-void TeacherRolloutPolicy::begin(const PlanRequest& request, const RolloutTarget& target, const PlanningModel&) {
+void TeacherRolloutPolicy::begin(const PlanRequest& request, const RolloutTarget& target, const PlanningModel& model) {
+  if (policy_->inputs.teacher_base == TeacherBase::pid) pursuit_.begin(request, target, model);
   std::vector<Vec2> points = request.guidance;
   if (points.size() < 2) points = {Vec2{request.state.x, request.state.y}, request.goal};
   guidance_ = Polyline(std::move(points));
@@ -71,7 +72,14 @@ Action TeacherRolloutPolicy::act(const ModelState& state) {
   const Observation obs = observation_for(state);
   const std::vector<Vec2> points = dense_points_at({state.x, state.y});
   EnvObservation eo;
-  eo.vector = teacher_features(policy_->inputs, obs, points, goal_);
+  if (policy_->inputs.teacher_base == TeacherBase::pid) {
+    // the tracker's action on model states: the pure-pursuit prior stands in for the PID tracker,
+    // which needs the real vehicle's state history (its speed integral)
+    const Action base = pursuit_.act(state);
+    eo.vector = teacher_features(policy_->inputs, obs, points, goal_, &base);
+  } else {
+    eo.vector = teacher_features(policy_->inputs, obs, points, goal_);
+  }
   ObservationBatch batch = ObservationBatch::zeros(policy_->network->layout(), 1);
   batch.set(0, eo);
   const nn::Matrix action = policy_->network->act_deterministic(batch);

@@ -10,7 +10,8 @@
 //  - dense points: the plan's guidance ahead of the state, dense_spacing_m apart (at test time the
 //    teacher sees MPPI-d's waypoints, which follow the same guidance; inside the planner, the plan
 //    being made is the MPPI-d plan, so the guidance is the closest thing that exists);
-//  - the exact height patch from sample_height_patch, as World::observe computes it.
+//  - the exact height patch from sample_height_patch, as World::observe computes it;
+//  - a residual teacher's base action (TeacherBase::pid): PurePursuitPolicy on the model state.
 // A test compares it with World's observation of a vehicle at rest on a slope.
 #pragma once
 
@@ -44,6 +45,7 @@ class TeacherRolloutPolicy : public RolloutPolicy {
   Vec2 goal_;
   Polyline guidance_;
   double progress_ = 0.0;
+  PurePursuitPolicy pursuit_;  ///< the base action of a teacher with TeacherBase::pid
 };
 
 /// The teacher policy in `checkpoint` (loaded once per path for the process; InputError naming the

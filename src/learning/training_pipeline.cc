@@ -29,6 +29,7 @@ TrainProfile quick_profile() {
   p.routes.random_options.max_length_m = 60.0;
   p.routes.random_options.time_base_s = 10.0;
   p.num_envs = 4;
+  p.env.inputs.teacher_base = TeacherBase::pid;
   p.teacher_ppo.steps_per_env = 64;
   p.teacher_ppo.total_steps = 4LL * 64 * 3;
   p.teacher_ppo.minibatch_size = 128;
@@ -79,8 +80,11 @@ TrainProfile full_profile() {
   p.routes.random_terrains = 10;
   p.routes.random_preset = "hybrid";
   p.num_envs = 8;
+  // a residual teacher on the PID tracker (docs/learning.md, "Teacher base"): the plain PPO teacher
+  // plateaued at ~0.6-0.8 training success, the residual one starts at ~0.9
+  p.env.inputs.teacher_base = TeacherBase::pid;
   p.teacher_ppo.steps_per_env = 256;
-  p.teacher_ppo.total_steps = 1'000'000;
+  p.teacher_ppo.total_steps = 600'000;
   p.teacher_network.actor_hidden = {128, 128};
   p.teacher_network.critic_hidden = {128, 128};
   p.teacher_network.initial_log_std = -0.5;
@@ -185,6 +189,7 @@ nlohmann::json to_json(const TrainProfile& p) {
           {"num_envs", p.num_envs},
           {"threads", p.threads},
           {"observation", to_json(p.env.inputs)},
+          {"reward", to_json(p.env.reward)},
           {"teacher_ppo", to_json(p.teacher_ppo)},
           {"teacher_network", to_json(p.teacher_network)},
           {"student_ppo", to_json(p.student_ppo)},
@@ -218,6 +223,8 @@ TeacherData fill_teacher_buffer_reporting(VecEnv& env, TeacherPolicy& teacher, i
 
 TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
   const std::string& method = options.method;
+  if (!options.teacher_base.empty() && method != "teacher")
+    throw InputError("train: --teacher-base applies to the teacher only, not " + method);
   if (method == "sac" || method == "sac+teacher") return run_sac_training(options, train_profile(options.profile), progress);
   if (method == "bc" || method == "dagger" || method == "iql")
     return run_imitation_training(options, train_profile(options.profile), progress);
@@ -226,6 +233,11 @@ TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
                      "\" (known: teacher, tadpo, ppo, ppo+bc, bc, dagger, iql, sac, sac+teacher)");
   const bool with_teacher = method == "tadpo" || method == "ppo+bc";
   TrainProfile profile = train_profile(options.profile);
+  if (!options.teacher_base.empty()) {
+    if (options.teacher_base != "none" && options.teacher_base != "pid")
+      throw InputError("train: --teacher-base must be none or pid, not \"" + options.teacher_base + "\"");
+    profile.env.inputs.teacher_base = options.teacher_base == "pid" ? TeacherBase::pid : TeacherBase::none;
+  }
   const auto start = Clock::now();
   const std::filesystem::path out = options.out.empty() ? default_run_dir(method, options.seed) : options.out;
   std::filesystem::create_directories(out);
@@ -239,6 +251,13 @@ TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
     teacher = load_driving_policy(file, PolicyRole::teacher);
     profile.env.inputs = teacher->inputs;
     say(progress, "teacher: " + file.string() + " (" + std::to_string(teacher->metadata.steps) + " steps)");
+  }
+
+  if (method == "teacher" && profile.env.inputs.teacher_base == TeacherBase::pid) {
+    profile.teacher_network.base_action_offset = teacher_base_offset(profile.env.inputs);
+    // the base already drives: exploration noise of std 0.6 (log-std -0.5) on top of it mostly
+    // weaves the vehicle off its path, so a residual teacher starts at std 0.37
+    profile.teacher_network.initial_log_std = std::min(profile.teacher_network.initial_log_std, -1.0);
   }
 
   const auto routes = std::make_shared<const std::vector<DrivingRoute>>(training_routes(profile.routes));

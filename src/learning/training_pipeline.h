@@ -77,6 +77,8 @@ struct TrainOptions {
   uint64_t seed = 0;
   std::filesystem::path out;         ///< empty: default_run_dir(method, seed)
   std::filesystem::path teacher;     ///< all but teacher, ppo, sac: the teacher checkpoint (empty: baselines/teacher/seed<S>/policy.ckpt)
+  /// teacher only: "none" or "pid" (TeacherBase); empty: the profile's.
+  std::string teacher_base;
 };
 
 struct TrainResult {

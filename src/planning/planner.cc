@@ -74,7 +74,7 @@ void Planner::reset(std::shared_ptr<const TerrainGrid> grid, const VehicleInfo& 
 
   model_ = std::make_shared<PlanningModel>(ModelConfig::from(p, vehicle), std::move(grid));
   rng_.reseed(derive_seed(seed, {hash_name(name_.c_str())}));
-  pool_ = threads_ > 1 ? std::make_unique<ThreadPool>(threads_) : nullptr;
+  pool_ = threads_ > 1 ? std::make_unique<ThreadPool>(threads_, ThreadPool::Caller::works) : nullptr;
   batches_.assign(threads_, RolloutBatch{});
   nominal_steer_.assign(horizon_, 0.0f);
   nominal_throttle_.assign(horizon_, 0.0f);

@@ -1,151 +1,26 @@
-// Top-down map of a terrain: hillshade over a hypsometric tint, with the no-go areas, obstacles and
-// (optionally) a route drawn on top.
-#include <algorithm>
-#include <cmath>
-#include <cstdio>
+// write_terrain_png: the terrain map (terrain_map.h) of the whole heightmap, as a PNG file.
+#include <string>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
+#include "core/paths.h"
 #include "offroad/error.h"
 #include "terrain/generator.h"
-#include "terrain/traversability.h"
+#include "terrain/terrain_map.h"
 
 namespace offroad {
-
-namespace {
-
-// Colours are BGR, as OpenCV wants them.
-const cv::Scalar kBoulder(105, 105, 110), kLog(40, 75, 125), kFence(30, 30, 200), kWall(70, 70, 70);
-const cv::Scalar kSteep(170, 60, 190), kDitch(140, 60, 20), kPath(0, 215, 255), kStart(40, 190, 40),
-    kGoal(40, 40, 225);
-
-cv::Vec3f tint(double t) {
-  // low green -> tan -> brown -> pale grey, BGR
-  static const cv::Vec3f stops[] = {{70, 140, 80}, {120, 190, 200}, {70, 115, 160}, {215, 215, 220}};
-  t = std::clamp(t, 0.0, 1.0) * 3.0;
-  const int i = std::min(static_cast<int>(t), 2);
-  const float f = static_cast<float>(t - i);
-  return stops[i] * (1.0f - f) + stops[i + 1] * f;
-}
-
-void blend(cv::Vec3f& pixel, const cv::Scalar& colour, float alpha) {
-  for (int c = 0; c < 3; ++c) pixel[c] = (1 - alpha) * pixel[c] + alpha * static_cast<float>(colour[c]);
-}
-
-}  // namespace
 
 void write_terrain_png(const Terrain& terrain, const Route* route, const std::filesystem::path& file,
                        double pixels_per_metre) {
   if (!(pixels_per_metre > 0.05 && pixels_per_metre <= 20))
     throw InputError("write_terrain_png: pixels_per_metre " + std::to_string(pixels_per_metre) + " out of range (0.05, 20]");
-  const Heightmap& h = terrain.heightmap;
-  const TraversabilityMap trav(terrain, TraversabilityOptions{});
-  const double zmin = h.min_height(), zmax = h.max_height();
-  const double zrange = std::max(zmax - zmin, 1.0);
-  const TraversabilityOptions& limits = trav.options();
-  const double tan_any = std::hypot(std::tan(limits.max_grade_deg * M_PI / 180), std::tan(limits.max_side_slope_deg * M_PI / 180));
-
-  // shaded relief at grid resolution, north up (row 0 is the largest y)
-  cv::Mat grid(h.ny, h.nx, CV_32FC3);
-  const double az = 135.0 * M_PI / 180.0, alt = 45.0 * M_PI / 180.0;  // light from the north-west
-  const double lx = std::cos(alt) * std::cos(az), ly = std::cos(alt) * std::sin(az), lz = std::sin(alt);
-  for (int iy = 0; iy < h.ny; ++iy)
-    for (int ix = 0; ix < h.nx; ++ix) {
-      const Vec2 g = trav.gradient(ix, iy);
-      const double shade = std::max(0.0, (-g.x * lx - g.y * ly + lz) / std::sqrt(g.x * g.x + g.y * g.y + 1)) / lz;
-      cv::Vec3f c = tint((h.at(ix, iy) - zmin) / zrange) * static_cast<float>(0.35 + 0.65 * shade);
-      if (g.norm() > tan_any) blend(c, kSteep, 0.35f);
-      if (trav.is_ditch(ix, iy)) blend(c, kDitch, 0.6f);
-      grid.at<cv::Vec3f>(h.ny - 1 - iy, ix) = c;
-    }
-  const int width = static_cast<int>(std::lround((h.x_max() - h.x0) * pixels_per_metre));
-  const int height = static_cast<int>(std::lround((h.y_max() - h.y0) * pixels_per_metre));
-  cv::Mat big;
-  cv::resize(grid, big, cv::Size(width, height), 0, 0, cv::INTER_LINEAR);
-  cv::Mat image;
-  big.convertTo(image, CV_8UC3);
-
-  const double s = pixels_per_metre;
-  const int shift = 4;  // sub-pixel drawing
-  auto px = [&](Vec2 p) {
-    return cv::Point(static_cast<int>(std::lround((p.x - h.x0) * s * (1 << shift))),
-                     static_cast<int>(std::lround((h.y_max() - p.y) * s * (1 << shift))));
-  };
-  auto rect = [&](const Obstacle& o, double half_along, double half_across) {
-    const double c = std::cos(o.yaw), sn = std::sin(o.yaw);
-    // at least one pixel thick, so thin fences stay visible at small scales
-    half_across = std::max(half_across, 0.6 / s);
-    std::vector<cv::Point> pts;
-    for (const auto& [a, b] : {std::pair{1, 1}, {-1, 1}, {-1, -1}, {1, -1}})
-      pts.push_back(px({o.x + c * a * half_along - sn * b * half_across, o.y + sn * a * half_along + c * b * half_across}));
-    return pts;
-  };
-  for (const auto& o : terrain.obstacles) {
-    if (o.shape == Obstacle::Shape::sphere) {
-      cv::circle(image, px({o.x, o.y}), static_cast<int>(o.size[0] * s * (1 << shift)), kBoulder, cv::FILLED, cv::LINE_AA, shift);
-      cv::circle(image, px({o.x, o.y}), static_cast<int>(o.size[0] * s * (1 << shift)), cv::Scalar(30, 30, 30), 1, cv::LINE_AA, shift);
-    } else {
-      const bool box = o.shape == Obstacle::Shape::box;
-      const auto pts = box ? rect(o, o.size[0], o.size[1]) : rect(o, o.size[1], o.size[0]);
-      const cv::Scalar colour = o.kind == "fence" ? kFence : o.kind == "log" ? kLog : kWall;
-      cv::fillConvexPoly(image, pts, colour, cv::LINE_AA, shift);
-    }
-  }
-
-  if (route) {
-    std::vector<cv::Point> line;
-    for (const auto& p : route->reference_path) line.push_back(px(p));
-    const int thick = std::max(2, static_cast<int>(std::lround(0.6 * s)));
-    cv::polylines(image, line, false, cv::Scalar(0, 0, 0), thick + 2, cv::LINE_AA, shift);
-    cv::polylines(image, line, false, kPath, thick, cv::LINE_AA, shift);
-    const Vec2 start = route->start.position();
-    const int r_start = static_cast<int>(2.5 * s * (1 << shift));
-    cv::circle(image, px(start), r_start, kStart, cv::FILLED, cv::LINE_AA, shift);
-    cv::circle(image, px(start), r_start, cv::Scalar(0, 0, 0), 1, cv::LINE_AA, shift);
-    const Vec2 tip = start + 8.0 * Vec2{std::cos(route->start.yaw), std::sin(route->start.yaw)};
-    cv::arrowedLine(image, px(start), px(tip), kStart, std::max(2, thick), cv::LINE_AA, shift, 0.35);
-    cv::circle(image, px(route->goal), static_cast<int>(route->goal_radius * s * (1 << shift)), kGoal,
-               std::max(2, thick), cv::LINE_AA, shift);
-    cv::circle(image, px(route->goal), static_cast<int>(1.2 * s * (1 << shift)), kGoal, cv::FILLED, cv::LINE_AA, shift);
-  }
-
-  // scale bar (a round length near a fifth of the map) and caption
-  const double map_width = h.x_max() - h.x0;
-  double bar = 10;
-  for (double c : {10.0, 20.0, 25.0, 50.0, 100.0, 200.0, 250.0, 500.0})
-    if (c <= map_width / 4) bar = c;
-  const int bar_px = static_cast<int>(std::lround(bar * s));
-  const int font = cv::FONT_HERSHEY_SIMPLEX;
-  const double font_scale = std::clamp(width / 1400.0, 0.35, 0.8);
-  const int x0 = 12, y0 = height - 14;
-  cv::rectangle(image, cv::Point(x0 - 6, y0 - 28), cv::Point(x0 + bar_px + 70, y0 + 8), cv::Scalar(255, 255, 255), cv::FILLED);
-  cv::rectangle(image, cv::Point(x0, y0 - 6), cv::Point(x0 + bar_px, y0), cv::Scalar(0, 0, 0), cv::FILLED);
-  cv::rectangle(image, cv::Point(x0 + bar_px / 2, y0 - 6), cv::Point(x0 + bar_px, y0), cv::Scalar(255, 255, 255), cv::FILLED);
-  cv::rectangle(image, cv::Point(x0, y0 - 6), cv::Point(x0 + bar_px, y0), cv::Scalar(0, 0, 0), 1);
-  char text[256];
-  std::snprintf(text, sizeof text, "%g m", bar);
-  cv::putText(image, text, cv::Point(x0 + bar_px + 8, y0), font, font_scale, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  std::snprintf(text, sizeof text, "%s seed %llu  z %.1f..%.1f m%s%s", terrain.preset.c_str(),
-                static_cast<unsigned long long>(terrain.seed), zmin, zmax, route ? "  route " : "",
-                route ? route->id.c_str() : "");
-  cv::putText(image, text, cv::Point(x0, y0 - 14), font, font_scale, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-
-  // legend, top left
-  const std::pair<const char*, cv::Scalar> legend[] = {{"too steep", kSteep}, {"ditch", kDitch}, {"boulder", kBoulder},
-                                                       {"log", kLog}, {"fence", kFence}, {"wall", kWall}};
-  const int line_h = static_cast<int>(22 * font_scale / 0.6);
-  cv::rectangle(image, cv::Point(6, 6), cv::Point(static_cast<int>(140 * font_scale / 0.6), 12 + line_h * 6),
-                cv::Scalar(255, 255, 255), cv::FILLED);
-  for (int i = 0; i < 6; ++i) {
-    const int y = 12 + line_h * i;
-    cv::rectangle(image, cv::Point(12, y + 2), cv::Point(12 + line_h - 6, y + line_h - 4), legend[i].second, cv::FILLED);
-    cv::putText(image, legend[i].first, cv::Point(12 + line_h, y + line_h - 6), font, font_scale, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  }
-
-  std::error_code ec;
-  if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path(), ec);
-  if (!cv::imwrite(file.string(), image)) throw InputError(file.string() + ": cannot write PNG");
+  TerrainMapOptions options;
+  options.pixels_per_metre = pixels_per_metre;
+  const TerrainMap map = render_terrain_map(terrain, route, options);
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", map.image, png)) throw InputError(file.string() + ": cannot encode PNG");
+  write_file_atomic(file, std::string(png.begin(), png.end()));
 }
 
 }  // namespace offroad

@@ -23,6 +23,10 @@ TEST(Cli, UnknownControllerSuiteAndIndex) {
   expect_input_error(run("eval --controller pid --suite hybrid --repeats 0"), "--repeats");
   expect_input_error(run("eval --controller pid --suite hybrid --routes 999"), "--routes 999");
   expect_input_error(run("eval --controller pid --suite hybrid --bogus-flag"), "bogus");
+  expect_input_error(run("eval --controller pid --suite hybrid --decision-limit -1"), "--decision-limit");
+  expect_input_error(run("table --rows core --decision-limit abc"), "--decision-limit");
+  expect_input_error(run("train teacher --teacher-base spline"), "--teacher-base must be none or pid");
+  expect_input_error(run("train tadpo --teacher-base pid"), "--teacher-base applies to the teacher only");
 }
 
 TEST(Cli, BadControllerConfigNamesTheParameter) {

@@ -1,7 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <set>
+#include <thread>
 
 #include "core/json_reader.h"
 #include "core/random.h"
@@ -53,6 +55,39 @@ TEST(ThreadPool, RunsEveryIndexOnceAndRethrows) {
   std::mutex m;
   pool.parallel_for(7, [&](size_t, int) { std::lock_guard l(m); ++count; });
   EXPECT_EQ(count, 7);
+}
+
+// Back-to-back small jobs race a worker still leaving one job against the next job's start (the
+// spinning hand-off): every index of every job must run exactly once, with the job's own body.
+TEST(ThreadPool, BackToBackJobsRunEachIndexOnceInBothCallerModes) {
+  for (auto mode : {ThreadPool::Caller::waits, ThreadPool::Caller::works}) {
+    ThreadPool pool(3, mode);
+    ASSERT_EQ(pool.size(), 3);
+    const auto caller = std::this_thread::get_id();
+    std::vector<std::atomic<int>> hits(5);
+    std::atomic<int> bad_worker{0}, caller_as_other{0}, caller_work{0};
+    for (int job = 0; job < 20000; ++job) {
+      const size_t n = 1 + job % 5;
+      for (size_t i = 0; i < n; ++i) hits[i].store(0);
+      pool.parallel_for(n, [&, job](size_t i, int w) {
+        if (w < 0 || w >= 3) bad_worker++;
+        const bool on_caller = std::this_thread::get_id() == caller;
+        if (on_caller) caller_work++;
+        if (on_caller && w != 0) caller_as_other++;
+        hits[i].fetch_add(1 + job);
+      });
+      for (size_t i = 0; i < n; ++i) ASSERT_EQ(hits[i].load(), 1 + job) << "job " << job << " index " << i;
+    }
+    EXPECT_EQ(bad_worker.load(), 0);
+    EXPECT_EQ(caller_as_other.load(), 0);
+    if (mode == ThreadPool::Caller::waits) EXPECT_EQ(caller_work.load(), 0);
+    else EXPECT_GT(caller_work.load(), 0);
+    EXPECT_THROW(pool.parallel_for(4, [](size_t i, int) { if (i == 2) throw std::runtime_error("x"); }),
+                 std::runtime_error);
+    std::atomic<int> after{0};
+    pool.parallel_for(4, [&](size_t, int) { after++; });
+    EXPECT_EQ(after.load(), 4);
+  }
 }
 
 TEST(JsonReader, ErrorsNameFileAndField) {

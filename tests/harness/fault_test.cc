@@ -11,20 +11,24 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <stdexcept>
 #include <thread>
 
 #include "core/json_reader.h"
 #include "core/paths.h"
 #include "core/random.h"
+#include "harness/decision_watchdog.h"
 #include "harness/episode.h"
 #include "harness/evaluation.h"
+#include "harness/run_files.h"
 #include "offroad/error.h"
 #include "offroad/registry.h"
 #include "scenario/suite.h"
@@ -50,7 +54,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr double kDecisionLimit = 0.2;  // s; the slow fault sleeps 0.25 s, a normal decision takes microseconds
+// s; the slow fault sleeps 0.8 s (and so is cut off at the limit by the watchdog, then returns late),
+// a normal decision takes microseconds: 0.5 s leaves room for a loaded machine's scheduling.
+constexpr double kDecisionLimit = 0.5;
 constexpr int kRoutes = 8;
 #ifdef OFFROAD_TSAN
 // Under ThreadSanitizer the 1000 episodes took 870 s on the loaded 2-core machine (ASan: ~100 s): every
@@ -65,7 +71,7 @@ constexpr int kEpisodes = kRoutes * kRepeats;
 enum class Fault { none, nan_action, infinite_action, throws, throws_non_std, throws_in_reset, throws_in_spec, slow };
 
 // The fault an episode gets, from the controller's seed: about a third drive normally, 1 in 20 is
-// slow (each costs 0.25 s of wall clock), the rest fail in the other ways (each >= 1 in 20).
+// slow (each costs 0.5 s of wall clock), the rest fail in the other ways (each >= 1 in 20).
 Fault fault_for(uint64_t controller_seed) {
   const uint64_t r = controller_seed % 20;
   if (r < 7) return Fault::none;
@@ -113,7 +119,7 @@ class FaultInjectingController : public Controller {
           throw std::runtime_error("injected fault at decision " + std::to_string(decision) + " (seed " +
                                    std::to_string(seed_) + ")");
         case Fault::throws_non_std: throw 42;  // plugins are foreign code: anything can be thrown
-        case Fault::slow: std::this_thread::sleep_for(std::chrono::milliseconds(250)); break;
+        case Fault::slow: std::this_thread::sleep_for(std::chrono::milliseconds(800)); break;
         case Fault::none:
         case Fault::throws_in_reset:
         case Fault::throws_in_spec: break;
@@ -141,11 +147,60 @@ class FullThrottleController : public Controller {
   Action act(const Observation&) override { return {0.0, 1.0}; }
 };
 
+// act() blocks until the gate opens: a deadlocked plugin, as far as the harness can tell.
+struct Gate {
+  std::mutex mutex;
+  std::condition_variable cv;
+  bool open = false;
+  std::atomic<int> inside{0};
+  void wait() {
+    ++inside;
+    std::unique_lock lock(mutex);
+    cv.wait(lock, [&] { return open; });
+    --inside;
+  }
+  void set(bool value) {
+    {
+      std::lock_guard lock(mutex);
+      open = value;
+    }
+    cv.notify_all();
+  }
+};
+Gate& hang_gate() {
+  static Gate gate;
+  return gate;
+}
+
+/// Drives toward the goal, but its third decision hangs while the gate is shut.
+class HangingController : public Controller {
+ public:
+  std::string name() const override { return "hanging"; }
+  ObservationSpec observation_spec() const override { return {}; }
+  void reset(const EpisodeContext&) override { decision_ = 0; }
+  Action act(const Observation&) override {
+    if (decision_++ == 2) hang_gate().wait();
+    return {0.0, 0.4};
+  }
+
+ private:
+  int decision_ = 0;
+};
+
+// Waits (bounded) for the abandoned helpers to come back once the gate is open.
+void expect_stuck_threads_drain(int baseline) {
+  for (int i = 0; i < 500 && stuck_decision_threads() > baseline; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_EQ(stuck_decision_threads(), baseline);
+}
+
 ControllerRegistry test_registry() {
   ControllerRegistry registry;
   registry.add({"faulty", "fault injection", [] { return std::make_unique<FaultInjectingController>(); }, "fault_test"});
   registry.add({"full-throttle", "straight ahead", [] { return std::make_unique<FullThrottleController>(); },
                 "fault_test"});
+  registry.add({"hanging", "hangs on its third decision while the gate is shut",
+                [] { return std::make_unique<HangingController>(); }, "fault_test"});
   return registry;
 }
 
@@ -259,7 +314,7 @@ TEST(FaultContainment, ThousandFaultyEpisodesAreAllRecordedAndMemoryStaysFlat) {
         break;
       case Fault::slow:
         EXPECT_EQ(r.outcome, Outcome::controller_timeout) << where;
-        EXPECT_NE(r.detail.find("limit 0.2"), std::string::npos) << where;
+        EXPECT_NE(r.detail.find("did not return within the limit 0.5 s"), std::string::npos) << where;
         EXPECT_EQ(r.decisions, strike + 1) << where;
         break;
     }
@@ -321,7 +376,7 @@ TEST(FaultContainment, PhysicsBlowUpEndsAsSimUnstable) {
 TEST(FaultContainment, NonFiniteStateEndsAsSimUnstable) {
   const Suite suite = load_suite(write_tiny_suite().string());
   const auto terrain = std::make_shared<const Terrain>(generate_terrain(suite.routes[0].terrain));
-  FullThrottleController controller;
+  auto controller = std::make_shared<FullThrottleController>();
   int steps = 0;
   // the observer sees the live World between steps; poisoning a velocity there is what a solver
   // blow-up does between two substeps
@@ -332,6 +387,74 @@ TEST(FaultContainment, NonFiniteStateEndsAsSimUnstable) {
   EXPECT_EQ(r.outcome, Outcome::sim_unstable) << outcome_name(r.outcome) << " " << r.detail;
   EXPECT_EQ(r.decisions, 4);
   EXPECT_FALSE(r.detail.empty());
+}
+
+
+// A decision that never returns ends its episode at the limit; the episode thread moves on and the
+// stuck call keeps its controller alive on the abandoned thread until it returns.
+TEST(FaultContainment, DecisionThatNeverReturnsEndsAsTimeout) {
+  const int baseline = stuck_decision_threads();
+  hang_gate().set(false);
+  const Suite suite = load_suite(write_tiny_suite().string());
+  const auto terrain = std::make_shared<const Terrain>(generate_terrain(suite.routes[0].terrain));
+  EpisodeOptions options;
+  options.decision_time_limit_s = 0.3;
+  const auto t0 = std::chrono::steady_clock::now();
+  const EpisodeRecord r = run_episode(suite.routes[0], terrain, std::make_shared<HangingController>(), 3, options);
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r.outcome, Outcome::controller_timeout) << outcome_name(r.outcome) << " " << r.detail;
+  EXPECT_EQ(r.detail, "decision did not return within the limit 0.3 s (its thread was abandoned)");
+  EXPECT_EQ(r.decisions, 3);
+  EXPECT_GE(waited, 0.3);
+  EXPECT_EQ(stuck_decision_threads(), baseline + 1);
+  EXPECT_EQ(hang_gate().inside.load(), 1);
+  hang_gate().set(true);  // the late return finds nobody waiting and its thread exits
+  expect_stuck_threads_drain(baseline);
+}
+
+// A controller that hangs on every route: after kMaxStuckDecisions abandoned threads the run stops
+// with an error naming the cause, keeps every finished episode, and --resume completes it once the
+// controller behaves.
+TEST(FaultContainment, ControllerHangingEverywhereStopsTheRunAndResumeCompletesIt) {
+  ASSERT_EQ(stuck_decision_threads(), 0);
+  hang_gate().set(false);
+  const ControllerRegistry registry = test_registry();
+  const fs::path out = fs::path(OFFROAD_TEST_TMP) / "fault-hang";
+  fs::remove_all(out);
+  EvalConfig config;
+  config.controller = "hanging";
+  config.suite = write_tiny_suite().string();
+  config.repeats = 2;  // 16 episodes: more than the stuck limit
+  config.jobs = 2;
+  config.progress = false;
+  config.out_dir = out;
+  config.episode.decision_time_limit_s = 0.1;
+  try {
+    run_evaluation(config, registry);
+    FAIL() << "a controller hanging on every episode should stop the run";
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("have not returned past their time limit"), std::string::npos) << what;
+    EXPECT_NE(what.find("--resume continues"), std::string::npos) << what;
+  }
+  // two workers can each start an episode while the count is one short of the limit
+  EXPECT_GE(stuck_decision_threads(), kMaxStuckDecisions);
+  EXPECT_LE(stuck_decision_threads(), kMaxStuckDecisions + 1);
+  const EpisodeLog log = read_episode_log(out / "episodes.jsonl");
+  EXPECT_EQ(static_cast<int>(log.records.size()), stuck_decision_threads());
+  for (const EpisodeRecord& r : log.records) EXPECT_EQ(r.outcome, Outcome::controller_timeout) << r.detail;
+  const nlohmann::json summary = JsonDocument::load(out / "summary.json").json();
+  EXPECT_TRUE(summary.value("partial", false)) << summary.dump();
+
+  hang_gate().set(true);
+  expect_stuck_threads_drain(0);
+  config.resume = true;
+  const EvalResult resumed = run_evaluation(config, registry);
+  ASSERT_EQ(resumed.records.size(), 16u);
+  int timeouts = 0;
+  for (const EpisodeRecord& r : resumed.records) timeouts += r.outcome == Outcome::controller_timeout;
+  EXPECT_EQ(timeouts, static_cast<int>(log.records.size()));  // the rest ran with the gate open
+  EXPECT_FALSE(resumed.partial);
 }
 
 }  // namespace

@@ -10,6 +10,8 @@
 #include "harness/episode.h"
 #include "learning/actor_critic.h"
 #include "learning/driving_observation.h"
+#include "learning/learned_controllers.h"
+#include "offroad/registry.h"
 #include "learning/teacher_prior.h"
 #include "offroad/error.h"
 #include "planning/planner_controllers.h"
@@ -111,10 +113,10 @@ TEST(TeacherPrior, RlMppiDrivesWithTheTeacherPriorAndNamesWhatItRejects) {
   auto terrain = std::make_shared<const Terrain>(offroad::testing::flat(120.0));
   const Route route = straight_route(30.0);
 
-  PlannerController controller("rlmppi-d*+pid", PlannerController::Algorithm::rlmppi, true);
-  controller.mutable_parameters().configure({{"prior", "teacher"}, {"prior_checkpoint", teacher.string()},
-                                             {"guidance", "route"}},
-                                            "test");
+  auto controller = std::make_shared<PlannerController>("rlmppi-d*+pid", PlannerController::Algorithm::rlmppi, true);
+  controller->mutable_parameters().configure({{"prior", "teacher"}, {"prior_checkpoint", teacher.string()},
+                                              {"guidance", "route"}},
+                                             "test");
   EpisodeOptions options;
   const EpisodeRecord record = run_episode(route, terrain, controller, 1, options);
   EXPECT_NE(record.outcome, Outcome::controller_error) << record.detail;
@@ -143,6 +145,59 @@ TEST(TeacherPrior, RlMppiDrivesWithTheTeacherPriorAndNamesWhatItRejects) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("tadpo.ckpt"), std::string::npos) << e.what();
   }
+}
+
+
+// A residual teacher (TeacherBase::pid) whose network outputs nothing is the PID tracker on the
+// dense guidance: it drives to the goal before any training, where the same zeroed network
+// without the base stands still. The base rows bypass the normaliser, whatever its statistics.
+TEST(ResidualTeacher, ZeroNetworkOnThePidBaseDrivesToTheGoal) {
+  const auto dir = scratch("residual");
+  auto terrain = std::make_shared<const Terrain>(offroad::testing::flat(120.0));
+  const Route route = straight_route(30.0);
+  ControllerRegistry registry;
+  register_learning_controllers(registry);
+  double completion[2] = {0, 0};
+  for (const bool residual : {true, false}) {
+    DrivingObservationConfig inputs;
+    inputs.dense_source = DenseSource::reference;  // no MPPI-d: the test is about the base
+    inputs.teacher_base = residual ? TeacherBase::pid : TeacherBase::none;
+    ActorCriticConfig config;
+    config.actor_hidden = config.critic_hidden = {16};
+    config.base_action_offset = teacher_base_offset(inputs);
+    ActorCritic network(teacher_layout(inputs), 2, config, 5);
+    ASSERT_EQ(teacher_base_offset(inputs), residual ? teacher_observation_size(inputs) - 2 : -1);
+
+    // statistics far from zero mean / unit variance: the base rows must come through unchanged
+    nn::Matrix raw = nn::Matrix::Random(teacher_observation_size(inputs), 32) * 3.0f;
+    raw.array() += 2.0f;
+    network.update_normalizer(raw);
+    const nn::Matrix x = network.normalize(raw);
+    if (residual) {
+      EXPECT_TRUE(x.bottomRows(2).isApprox(raw.bottomRows(2)));
+      EXPECT_GT((x.topRows(8) - raw.topRows(8)).cwiseAbs().maxCoeff(), 0.5f);
+    }
+    network.visit_parameters("", [](const std::string& name, nn::Parameter& p) {
+      if (name.find("actor") != std::string::npos) p.value.setZero();
+    });
+    const nn::Matrix mean = network.forward(x, nn::Matrix(), nullptr, false).mean;
+    if (residual) EXPECT_TRUE(mean.isApprox(x.bottomRows(2)));
+    else EXPECT_NEAR(mean.cwiseAbs().maxCoeff(), 0.0f, 1e-6f);
+
+    nn::TrainingMetadata meta;
+    meta.method = "teacher";
+    const auto file = dir / (residual ? "residual.ckpt" : "plain.ckpt");
+    save_driving_policy(file, network, PolicyRole::teacher, inputs, meta);
+    std::shared_ptr<Controller> controller = registry.create("teacher", {{"checkpoint", file.string()}});
+    const EpisodeRecord record = run_episode(route, terrain, controller, 2);
+    completion[residual ? 0 : 1] = record.completion;
+    if (residual)
+      EXPECT_EQ(record.outcome, Outcome::success) << outcome_name(record.outcome) << " " << record.detail;
+    else
+      EXPECT_NE(record.outcome, Outcome::success);
+  }
+  std::printf("[residual teacher] completion with the pid base %.2f, without %.2f\n", completion[0], completion[1]);
+  EXPECT_LT(completion[1], 0.2);
 }
 
 }  // namespace
