@@ -2,6 +2,8 @@
 // routes on the flat preset from the privileged observation.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <chrono>
 #include <cmath>
 
@@ -137,22 +139,39 @@ TEST(WorldPool, KeepsTheMostRecentlyGivenWorldsPerRoute) {
 }
 
 TEST(DrivingEnv, RewardsProgressAndEndsEpisodes) {
+  // The same drive twice, with and without the overspeed term: the actions depend only on the
+  // observations, which the reward does not change, so the two returns differ by exactly that term.
+  struct Drive {
+    double reward = 0.0, overspeed = 0.0;  ///< the return; sum of max(0, speed - target) per step
+    bool ended = false, success = false;
+  };
+  auto drive = [](const DrivingEnvConfig& config) {
+    DrivingEnv env(flat_routes(4), config);
+    EnvObservation obs = env.reset(3);
+    Drive d;
+    for (int t = 0; t < 600 && !d.ended; ++t) {
+      EnvStep step = env.step(follow_waypoints(obs.vector, 0.7f));
+      d.reward += step.reward;
+      d.ended = step.terminated || step.truncated;
+      d.success = step.success;
+      obs = step.observation;
+      d.overspeed += std::max(0.0, 10.0 * obs.vector[0] - config.reward.target_speed);  // speed / 10 first
+    }
+    return d;
+  };
   DrivingEnvConfig config;
+  DrivingEnvConfig no_cap = config;
+  no_cap.reward.overspeed_coef = 0.0;
+  const Drive capped = drive(config), free = drive(no_cap);
+  EXPECT_TRUE(free.ended);
+  EXPECT_TRUE(free.success) << "a waypoint follower finishes a short flat route";
+  EXPECT_GT(free.reward, config.reward.success_bonus + 0.5 * config.reward.progress_coef * 30.0);
+  EXPECT_GT(free.overspeed, 1.0) << "throttle 0.7 should exceed the target speed on the flat";
+  EXPECT_NEAR(free.reward - capped.reward, config.reward.overspeed_coef * capped.overspeed, 1e-3);
+
   DrivingEnv env(flat_routes(4), config);
-  EnvObservation obs = env.reset(3);
-  double driving = 0.0, idle = 0.0;
-  bool ended = false, success = false;
-  for (int t = 0; t < 600 && !ended; ++t) {
-    EnvStep step = env.step(follow_waypoints(obs.vector, 0.7f));
-    driving += step.reward;
-    ended = step.terminated || step.truncated;
-    success = step.success;
-    obs = step.observation;
-  }
-  EXPECT_TRUE(ended);
-  EXPECT_TRUE(success) << "a waypoint follower finishes a short flat route";
-  EXPECT_GT(driving, config.reward.success_bonus + 0.5 * config.reward.progress_coef * 30.0);
-  obs = env.reset(3);
+  env.reset(3);
+  double idle = 0.0;
   for (int t = 0; t < 30; ++t) idle += env.step({0.0f, 0.0f}).reward;
   EXPECT_NEAR(idle, 0.0, 0.05);
 }
