@@ -217,9 +217,14 @@ TEST(Shards, TableShardsMergeIntoTheTableOfOneRun) {
 TEST(Mpi, TwoRanksWriteTheFilesOfOneProcess) {
   if (test::shell("command -v mpirun").code != 0) GTEST_SKIP() << "mpirun is not installed (openmpi-bin)";
   const fs::path out = temp_dir("scaling/mpi");
-  // CI runs as root, which OpenMPI refuses unless told otherwise
+  // CI runs as root, which OpenMPI refuses unless told otherwise. Under the asan preset the ranks
+  // run without LeakSanitizer: OpenMPI dlcloses its MCA components in MPI_Finalize, leaving ~120 kB
+  // in ~3 300 allocations per rank that LSan can only attribute to "<unknown module>" (so no
+  // suppression by library can match them); the code the ranks run is leak-checked by every other
+  // harness test. (ASAN_OPTIONS is ignored by a build without ASan.)
   const auto r = run(eval_args("--out " + out.string()),
-                     "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun -n 2 --oversubscribe");
+                     "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun -n 2 --oversubscribe "
+                     "-x ASAN_OPTIONS=\"${ASAN_OPTIONS:-}:detect_leaks=0\"");
   ASSERT_EQ(r.code, 0) << r.output;
   expect_same_as_reference(out);
 }
