@@ -14,6 +14,7 @@
 #include "harness/run_files.h"
 #include "harness/stop_request.h"
 #include "harness/table.h"
+#include "harness/table_training.h"
 #include "harness/video_episode.h"
 #include "offroad/error.h"
 #include "offroad/registry.h"
@@ -229,6 +230,24 @@ void add_table(CLI::App& app) {
   cmd->add_option("--shard", *shard,
                   "run only shard i of N (i/N) of the table's episodes (rows x suites x routes x repeats); combine "
                   "the shards with `offroad merge`");
+  auto retrain = std::make_shared<std::string>();
+  auto profile = std::make_shared<std::string>("full");
+  cmd->add_option("--retrain", *retrain,
+                  "first train the learned rows' checkpoints that are missing (`--retrain`, `--retrain missing`) or "
+                  "all of them (`--retrain all`), with `offroad train` and the --profile")
+      ->expected(0, 1)
+      ->default_str("missing");
+  cmd->add_option("--profile", *profile,
+                  "full: the bundled checkpoints (baselines/) and every route; quick: a tiny version of the whole "
+                  "pipeline - every learned row trained with the quick profile into OUT/baselines/, then one route per "
+                  "suite")
+      ->check(CLI::IsMember({"quick", "full"}))
+      ->capture_default_str();
+  cmd->add_option("--baselines", cfg->baselines_dir,
+                  "folder of the learned rows' checkpoints <method>/seed<S>/policy.ckpt (default: the bundled "
+                  "baselines/; with --profile quick: OUT/baselines/)");
+  auto* retrain_option = cmd->get_option("--retrain");
+  auto* routes_option = cmd->get_option("--routes");
   auto plugins = add_plugin_option(cmd);
   cmd->callback([=] {
     load_plugins(*plugins);
@@ -238,6 +257,22 @@ void add_table(CLI::App& app) {
       cfg->resume = true;
     }
     if (!shard->empty()) cfg->shard = parse_shard(*shard);
+    Retrain mode = Retrain::none;
+    if (retrain_option->count()) mode = parse_retrain(retrain->empty() ? "missing" : *retrain);
+    if (*profile == "quick") {
+      if (cfg->baselines_dir.empty()) cfg->baselines_dir = cfg->out_dir / "baselines";
+      if (!routes_option->count()) cfg->routes = 1;
+      if (mode == Retrain::none) mode = Retrain::missing;
+    }
+    const auto jobs = plan_table_training(table_rows(*cfg), table_baselines(*cfg), mode);
+    if (!jobs.empty()) {
+      if (!cfg->shard.whole()) throw InputError("--retrain with --shard: train first (without --shard), then run the shards");
+      // Ctrl-C during a training ends the process: the runs that finished are kept and a second
+      // `--retrain` (missing) trains only the rest
+      const TableTrainingResult trained = run_table_training(jobs, *profile, std::cerr);
+      for (const auto& failure : trained.failures) std::fprintf(stderr, "offroad: training failed: %s\n", failure.c_str());
+      if (!trained.failures.empty()) g_exit_code = 1;
+    }
     install_interrupt_handlers();
     cfg->stop = &process_stop_request();
     const TableResult result = run_table(*cfg, default_registry());

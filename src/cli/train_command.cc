@@ -18,10 +18,19 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--profile", options->profile, "quick (seconds, for CI) or full (the benchmark's run)");
   cmd->add_option("--seed", *seed, "training seed S");
   cmd->add_option("--out", *out, "output folder (default baselines/<method>/seed<S>/)");
-  cmd->add_option("--teacher", *teacher, "tadpo, ppo+bc, bc, dagger, iql, sac+teacher: teacher checkpoint (default baselines/teacher/seed<S>/policy.ckpt)");
+  cmd->add_option("--teacher", *teacher, "tadpo, ppo+bc, bc, dagger, iql, sac+teacher: teacher checkpoint (default baselines/teacher/seed0/policy.ckpt: every student seed learns from the one bundled teacher)");
   cmd->add_option("--teacher-base", options->teacher_base,
                   "teacher only: none (the policy's output is the action) or pid (a residual policy on the PID "
                   "tracker's action on the dense waypoints); default: the profile's");
+  cmd->add_option("--student-base", options->student_base,
+                  "student methods (not sac): none (the paper's student) or pid (a residual policy on the PID "
+                  "tracker's action on the sparse waypoints, an ablation); default: none");
+  cmd->add_option("--student-sensor", options->student_sensor,
+                  "student methods (not sac): depth (the onboard camera, the paper's) or height_patch (the teacher's "
+                  "exact height map instead, an ablation); default: depth");
+  cmd->add_option("--student-guidance", options->student_guidance,
+                  "student methods (not sac): sparse (the next two MPPI-s waypoints, the paper's) or dense (the "
+                  "teacher's MPPI-d points instead, an ablation); default: sparse");
   cmd->callback([=] {
     options->seed = *seed;
     options->out = *out;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <functional>
 #include <iomanip>
@@ -46,7 +47,7 @@ std::vector<TableRow> load_table_rows(const std::filesystem::path& file) {
   std::vector<TableRow> out;
   for (size_t i = 0; i < rows.size(); ++i) {
     const JsonField r = rows.at(i);
-    r.expect_only({"name", "label", "controller", "config", "sets", "paper"});
+    r.expect_only({"name", "label", "controller", "config", "sets", "paper", "method", "seeds", "checkpoint_key", "folder", "train"});
     TableRow row;
     row.name = r["name"].string();
     row.label = r.string_or("label", row.name);
@@ -58,11 +59,64 @@ std::vector<TableRow> load_table_rows(const std::filesystem::path& file) {
     if (auto s = r.find("sets"))
       for (size_t k = 0; k < s->size(); ++k) row.sets.push_back(s->at(k).string());
     if (auto p = r.find("paper")) row.paper = p->raw();
+    row.method = r.string_or("method", "");
+    row.checkpoint_key = r.string_or("checkpoint_key", "checkpoint");
+    row.folder = r.string_or("folder", row.method);
+    if (!row.method.empty() && (row.folder.empty() || row.folder.find('/') != std::string::npos || row.folder[0] == '.'))
+      r["folder"].fail("expected a folder name under baselines/ (no '/', not starting with '.')");
+    if (auto t = r.find("train")) {
+      if (row.method.empty()) t->fail("train options without a method");
+      t->expect_only({"student_base", "student_sensor", "student_guidance", "teacher_base"});
+      row.student_base = t->string_or("student_base", "");
+      row.student_sensor = t->string_or("student_sensor", "");
+      row.student_guidance = t->string_or("student_guidance", "");
+      const std::string guidance = t->string_or("student_guidance", "sparse");
+      if (guidance != "sparse" && guidance != "dense") (*t)["student_guidance"].fail("must be \"sparse\" or \"dense\"");
+      row.teacher_base = t->string_or("teacher_base", "");
+      for (const char* key : {"student_base", "teacher_base"}) {
+        const std::string v = t->string_or(key, "none");
+        if (v != "none" && v != "pid") (*t)[key].fail("must be \"none\" or \"pid\"");
+      }
+      const std::string sensor = t->string_or("student_sensor", "depth");
+      if (sensor != "depth" && sensor != "height_patch") (*t)["student_sensor"].fail("must be \"depth\" or \"height_patch\"");
+    }
+    if (auto s = r.find("seeds")) {
+      if (row.method.empty()) (*s).fail("seeds without a method: only a learned row has checkpoints per seed");
+      if (s->size() == 0) (*s).fail("expected at least one seed");
+      for (size_t k = 0; k < s->size(); ++k) {
+        const uint64_t seed = s->at(k).unsigned_integer();
+        if (std::find(row.seeds.begin(), row.seeds.end(), seed) != row.seeds.end())
+          s->at(k).fail("seed " + std::to_string(seed) + " is listed twice");
+        row.seeds.push_back(seed);
+      }
+    } else if (!row.method.empty()) {
+      row.seeds = {0};
+    }
+    if (!row.method.empty() && row.config.contains(row.checkpoint_key))
+      r["config"].fail("sets \"" + row.checkpoint_key + "\", which the table sets for the row's method \"" + row.method +
+                       "\" (<baselines>/" + row.method + "/seed<S>/policy.ckpt)");
     for (const auto& existing : out)
       if (existing.name == row.name) r["name"].fail("duplicate row \"" + row.name + "\"");
     out.push_back(std::move(row));
   }
   return out;
+}
+
+std::filesystem::path table_checkpoint(const std::filesystem::path& baselines, const std::string& folder, uint64_t seed) {
+  return baselines / folder / ("seed" + std::to_string(seed)) / "policy.ckpt";
+}
+
+std::string table_row_folder(const TableRow& row) { return row.folder.empty() ? row.method : row.folder; }
+
+std::vector<TableRowRun> table_row_runs(const TableRow& row, const std::filesystem::path& baselines) {
+  if (row.method.empty()) return {{"", row.config, std::nullopt}};
+  std::vector<TableRowRun> runs;
+  for (const uint64_t seed : row.seeds) {
+    TableRowRun run{"seed" + std::to_string(seed), row.config, seed};
+    run.config[row.checkpoint_key] = table_checkpoint(baselines, table_row_folder(row), seed).string();
+    runs.push_back(std::move(run));
+  }
+  return runs;
 }
 
 std::vector<TableRow> select_rows(const std::vector<TableRow>& rows, const std::string& selector) {
@@ -102,6 +156,37 @@ std::string unusable_row_reason(const std::vector<EpisodeRecord>& records) {
   return "every episode ended as controller_error (" + records.front().route + ": " + records.front().detail + ")";
 }
 
+// One (row, suite) cell's json: the metrics of every episode of the row's runs pooled (for a
+// learned row, routes x seeds: the 95% intervals are over all of them) and, for a learned row, the
+// per-seed means with their mean and sample std across seeds.
+nlohmann::json category_json(const std::vector<TableRowRun>& runs, const std::vector<std::vector<EpisodeRecord>>& per_run) {
+  std::vector<EpisodeRecord> pooled;
+  for (const auto& records : per_run) pooled.insert(pooled.end(), records.begin(), records.end());
+  nlohmann::json j = to_json(compute_metrics(pooled));
+  if (runs.empty() || !runs.front().seed) return j;
+  nlohmann::json seeds = {{"count", runs.size()}, {"seed", nlohmann::json::array()}};
+  std::vector<Metrics> each;
+  for (size_t v = 0; v < runs.size(); ++v) {
+    seeds["seed"].push_back(*runs[v].seed);
+    each.push_back(compute_metrics(per_run[v]));
+  }
+  const auto stats = [&](const char* key, Estimate Metrics::*field) {
+    std::vector<double> values;
+    for (const Metrics& m : each) values.push_back((m.*field).mean);
+    double mean = 0, var = 0;
+    for (double v : values) mean += v / values.size();
+    for (double v : values) var += (v - mean) * (v - mean);
+    const double sd = values.size() > 1 ? std::sqrt(var / (values.size() - 1)) : 0.0;
+    seeds[key] = {{"per_seed", values}, {"mean", mean}, {"std", sd}};
+  };
+  stats("success_rate", &Metrics::success_rate);
+  stats("completion", &Metrics::completion);
+  stats("mean_speed", &Metrics::mean_speed);
+  stats("time_per_decision_ms", &Metrics::time_per_decision_ms);
+  j["seeds"] = seeds;
+  return j;
+}
+
 std::string write_table_files(const nlohmann::json& table, const std::filesystem::path& base) {
   const int repeats = table["repeats"].get<int>();
   const std::vector<std::string> suites = table["suites"].get<std::vector<std::string>>();
@@ -112,16 +197,18 @@ std::string write_table_files(const nlohmann::json& table, const std::filesystem
      << "- machine: " << run["machine"].get<std::string>() << "\n"
      << "- command: `" << run["command"].get<std::string>() << "`\n"
      << "- " << repeats << " episode(s) per route; intervals are 95% (Wilson for sr, Student-t otherwise); "
-     << "paper numbers (BeamNG) in parentheses: compare shapes, not values.\n\n";
-  md << "| row |";
+     << "a learned row with several seeds shows the mean ± std across seeds, then the interval over all its "
+     << "episodes (routes x seeds); paper numbers (BeamNG) in parentheses: compare shapes, not values.\n\n";
+  md << "| row | seeds |";
   for (const auto& s : suites) md << " " << s << " sr | cp | ms |";
-  md << " ti (ms) |\n|---|";
+  md << " ti (ms) |\n|---|---|";
   for (size_t i = 0; i < suites.size(); ++i) md << "---|---|---|";
   md << "---|\n";
-  csv << "row,controller,category,episodes,sr,sr_low,sr_high,cp,cp_low,cp_high,ms,ms_low,ms_high,ti_ms,paper_sr,paper_cp,"
-         "paper_ms,error\n";
+  csv << "row,controller,category,seeds,episodes,sr,sr_low,sr_high,cp,cp_low,cp_high,ms,ms_low,ms_high,sr_seed_std,"
+         "cp_seed_std,ms_seed_std,ti_ms,paper_sr,paper_cp,paper_ms,error\n";
   for (const auto& jr : table["rows"]) {
-    md << "| " << jr["label"].get<std::string>() << " |";
+    const int seed_count = jr.contains("seeds") ? static_cast<int>(jr["seeds"].size()) : 0;
+    md << "| " << jr["label"].get<std::string>() << " | " << (seed_count ? std::to_string(seed_count) : "-") << " |";
     double ti_sum = 0;
     int ti_n = 0;
     for (const auto& s : suites) {
@@ -132,25 +219,31 @@ std::string write_table_files(const nlohmann::json& table, const std::filesystem
       };
       if (!jr["categories"].contains(s)) {
         md << " - | - | - |";
-        csv << jr["name"].get<std::string>() << "," << jr["controller"].get<std::string>() << "," << s
-            << ",0,,,,,,,,,,,,,,\"" << jr.value("error", std::string()) << "\"\n";
+        csv << jr["name"].get<std::string>() << "," << jr["controller"].get<std::string>() << "," << s << ","
+            << seed_count << ",0,,,,,,,,,,,,,,,,\"" << jr.value("error", std::string()) << "\"\n";
         continue;
       }
       const auto& m = jr["categories"][s];
+      const bool several = m.contains("seeds") && m["seeds"]["count"].get<int>() > 1;
       auto est = [&](const char* key, int precision) {
         const auto& e = m[key];
-        return fixed(e["mean"].get<double>(), precision) + " [" + fixed(e["low"].get<double>(), precision) + ", " +
-               fixed(e["high"].get<double>(), precision) + "]";
+        return fixed(e["mean"].get<double>(), precision) +
+               (several ? " ± " + fixed(m["seeds"][key]["std"].get<double>(), precision) : std::string()) + " [" +
+               fixed(e["low"].get<double>(), precision) + ", " + fixed(e["high"].get<double>(), precision) + "]";
       };
       md << " " << est("success_rate", 2) << paper_cell("sr", 2) << " | " << est("completion", 2)
          << paper_cell("cp", 2) << " | " << est("mean_speed", 1) << paper_cell("ms", 2) << " |";
       ti_sum += m["time_per_decision_ms"]["mean"].get<double>();
       ++ti_n;
       csv << jr["name"].get<std::string>() << "," << jr["controller"].get<std::string>() << "," << s << ","
-          << m["episodes"].get<int>();
+          << seed_count << "," << m["episodes"].get<int>();
       for (const char* key : {"success_rate", "completion", "mean_speed"})
         csv << "," << m[key]["mean"].get<double>() << "," << m[key]["low"].get<double>() << ","
             << m[key]["high"].get<double>();
+      for (const char* key : {"success_rate", "completion", "mean_speed"}) {
+        csv << ",";
+        if (m.contains("seeds")) csv << m["seeds"][key]["std"].get<double>();
+      }
       csv << "," << m["time_per_decision_ms"]["mean"].get<double>();
       for (const char* key : {"sr", "cp", "ms"}) csv << "," << (has_paper ? fixed(paper[s][key].get<double>(), 2) : "");
       csv << ",\n";
@@ -164,15 +257,17 @@ std::string write_table_files(const nlohmann::json& table, const std::filesystem
   return md.str();
 }
 
-std::filesystem::path row_run_dir(const std::filesystem::path& table_dir, const std::string& row, const std::string& suite) {
-  return table_dir / "runs" / row / suite;
+std::filesystem::path row_run_dir(const std::filesystem::path& table_dir, const std::string& row,
+                                  const TableRowRun& run, const std::string& suite) {
+  return run.folder.empty() ? table_dir / "runs" / row / suite : table_dir / "runs" / row / run.folder / suite;
 }
 
 // routes_<suite>.png for each suite (records[suite][row]) and learning_curves.png into out_dir;
 // returns ", <file>" for each file written. A learned method (baselines/<controller>/) is drawn in
 // the colour of the first row that runs it. The table's own files are already written, so a figure
 // that cannot be drawn is a warning, never the table's failure.
-std::string write_table_figures(const std::filesystem::path& out_dir, const std::vector<std::string>& suites,
+std::string write_table_figures(const std::filesystem::path& out_dir, const std::filesystem::path& baselines,
+                                const std::vector<std::string>& suites,
                                 int routes, const std::vector<std::string>& labels,
                                 const std::vector<std::string>& controllers,
                                 const std::vector<std::vector<std::vector<EpisodeRecord>>>& records) {
@@ -197,7 +292,6 @@ std::string write_table_figures(const std::filesystem::path& out_dir, const std:
   }
   const auto file = out_dir / "learning_curves.png";
   attempt(file, [&] {
-    const auto baselines = data_path("baselines");
     if (read_learning_curves(baselines).empty()) return false;  // no learned method (not an error)
     std::map<std::string, size_t> colour_of;
     for (size_t i = 0; i < controllers.size(); ++i) colour_of.emplace(controllers[i], i);
@@ -208,12 +302,8 @@ std::string write_table_figures(const std::filesystem::path& out_dir, const std:
 }
 }  // namespace
 
-TableResult run_table(const TableConfig& config, const ControllerRegistry& registry) {
-  if (config.repeats < 1) throw InputError("--repeats must be >= 1");
-  if (config.jobs < 1) throw InputError("--jobs must be >= 1");
-  if (config.routes == 0 || config.routes < -1) throw InputError("--routes must be >= 1 (got " + std::to_string(config.routes) + ")");
-  if (config.shard.count < 1 || config.shard.index < 0 || config.shard.index >= config.shard.count)
-    throw InputError("--shard " + config.shard.name() + ": expected i/N with 0 <= i < N");
+namespace {
+std::vector<TableRow> all_table_rows(const TableConfig& config) {
   std::vector<TableRow> all_rows = load_table_rows();
   if (!config.rows_file.empty()) {
     for (auto& extra : load_table_rows(config.rows_file)) {
@@ -224,7 +314,39 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
       all_rows.push_back(std::move(extra));
     }
   }
+  return all_rows;
+}
+
+nlohmann::json row_identity(const TableRow& row) {
+  nlohmann::json j = {{"name", row.name}, {"controller", row.controller}, {"config", row.config}};
+  if (!row.method.empty()) {
+    j["method"] = row.method, j["seeds"] = row.seeds, j["checkpoint_key"] = row.checkpoint_key, j["folder"] = table_row_folder(row);
+    if (!row.student_base.empty()) j["student_base"] = row.student_base;
+    if (!row.student_sensor.empty()) j["student_sensor"] = row.student_sensor;
+    if (!row.student_guidance.empty()) j["student_guidance"] = row.student_guidance;
+    if (!row.teacher_base.empty()) j["teacher_base"] = row.teacher_base;
+  }
+  return j;
+}
+}  // namespace
+
+std::vector<TableRow> table_rows(const TableConfig& config) { return select_rows(all_table_rows(config), config.rows); }
+
+std::filesystem::path table_baselines(const TableConfig& config) {
+  return config.baselines_dir.empty() ? data_path("baselines") : config.baselines_dir;
+}
+
+TableResult run_table(const TableConfig& config, const ControllerRegistry& registry) {
+  if (config.repeats < 1) throw InputError("--repeats must be >= 1");
+  if (config.jobs < 1) throw InputError("--jobs must be >= 1");
+  if (config.routes == 0 || config.routes < -1) throw InputError("--routes must be >= 1 (got " + std::to_string(config.routes) + ")");
+  if (config.shard.count < 1 || config.shard.index < 0 || config.shard.index >= config.shard.count)
+    throw InputError("--shard " + config.shard.name() + ": expected i/N with 0 <= i < N");
+  const std::vector<TableRow> all_rows = all_table_rows(config);
   const std::vector<TableRow> rows = select_rows(all_rows, config.rows);
+  const std::filesystem::path baselines = table_baselines(config);
+  std::vector<std::vector<TableRowRun>> row_runs;
+  for (const auto& row : rows) row_runs.push_back(table_row_runs(row, baselines));
   const nlohmann::json paper_tables = JsonDocument::load(data_path("baselines/paper_tables.json")).json();
   std::string name = config.name;
   if (name.empty()) {
@@ -245,10 +367,10 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
   }
 
   nlohmann::json identity_rows = nlohmann::json::array();
-  for (const auto& row : rows) identity_rows.push_back({{"name", row.name}, {"controller", row.controller}, {"config", row.config}});
+  for (const auto& row : rows) identity_rows.push_back(row_identity(row));
   nlohmann::json identity = {{"kind", "table"}, {"name", name},       {"rows", identity_rows},
                              {"suites", config.suites}, {"routes", config.routes}, {"repeats", config.repeats},
-                             {"seed", config.seed}};
+                             {"seed", config.seed}, {"baselines", baselines.string()}};
   if (!config.shard.whole()) identity["shard"] = {{"index", config.shard.index}, {"count", config.shard.count}};
   const ProcessGroup group = process_group();
   const std::filesystem::path run_file = config.out_dir / "table_run.json";
@@ -266,7 +388,8 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
   TableResult result;
   result.secondary_rank = group.rank != 0;
   size_t table_episodes = 0;
-  for (size_t n : suite_episodes) table_episodes += n * rows.size();
+  for (const auto& runs : row_runs)
+    for (size_t n : suite_episodes) table_episodes += n * runs.size();
   const Shard shard = group.size > 1 ? Shard{} : config.shard;  // under MPI, rank 0 counts the whole table
   result.episodes_expected = static_cast<int>(
       table_episodes > static_cast<size_t>(shard.index) ? (table_episodes - 1 - shard.index) / shard.count + 1 : 0);
@@ -276,56 +399,80 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
                                                                std::vector<std::vector<EpisodeRecord>>(rows.size()));
   const auto start = std::chrono::steady_clock::now();
   size_t done = 0, offset = 0;
-  for (const auto& row : rows) {
-    const size_t row_index = json_rows.size();
+  for (size_t row_index = 0; row_index < rows.size(); ++row_index) {
+    const TableRow& row = rows[row_index];
+    const std::vector<TableRowRun>& runs = row_runs[row_index];
     nlohmann::json jr = {{"name", row.name}, {"label", row.label}, {"controller", row.controller},
                          {"config", row.config}, {"paper", paper_numbers(paper_tables, row.paper)}};
+    if (!row.method.empty()) jr["method"] = row.method, jr["seeds"] = row.seeds, jr["folder"] = table_row_folder(row);
     nlohmann::json categories = nlohmann::json::object();
     std::string error;
+    // the table's episode list: rows x runs (seeds) x suites x routes x repeats
     const size_t row_offset = offset;
-    for (size_t k = 0; k < config.suites.size(); ++k) offset += suite_episodes[k];
-    size_t suite_offset = row_offset;
-    for (size_t k = 0; k < config.suites.size() && !result.partial; ++k) {
-      const std::string& suite = config.suites[k];
-      try {
-        EvalConfig eval;
-        eval.controller = row.controller;
-        eval.controller_config = row.config;
-        eval.suite = suite;
-        eval.routes = config.routes;
-        eval.repeats = config.repeats;
-        eval.seed = config.seed;
-        eval.jobs = config.jobs;
-        eval.episode.decision_time_limit_s = config.decision_time_limit_s;
-        eval.out_dir = row_run_dir(config.out_dir, row.name, suite);
-        std::error_code ec;
-        eval.resume = config.resume && std::filesystem::exists(eval.out_dir / "run.json", ec);
-        eval.shard = config.shard;
-        eval.first_episode_index = suite_offset;
-        eval.stop = config.stop;
-        eval.progress = false;
-        const EvalResult r = run_evaluation(eval, registry);
-        result.episodes_done += static_cast<int>(r.records.size());
-        result.partial = r.partial;
-        if (const std::string reason = unusable_row_reason(r.records); !reason.empty() && !r.partial) {
-          error = reason;
+    for (size_t v = 0; v < runs.size(); ++v)
+      for (size_t k = 0; k < config.suites.size(); ++k) offset += suite_episodes[k];
+    size_t run_offset = row_offset;
+    std::vector<std::vector<std::vector<EpisodeRecord>>> got(config.suites.size(),
+                                                             std::vector<std::vector<EpisodeRecord>>(runs.size()));
+    std::vector<std::string> category(config.suites.size());
+    std::vector<std::vector<char>> finished(config.suites.size(), std::vector<char>(runs.size(), 0));
+    for (size_t v = 0; v < runs.size() && error.empty() && !result.partial; ++v) {
+      for (size_t k = 0; k < config.suites.size() && !result.partial; ++k) {
+        const std::string& suite = config.suites[k];
+        const std::string which = runs[v].seed ? "seed " + std::to_string(*runs[v].seed) + ": " : "";
+        try {
+          EvalConfig eval;
+          eval.controller = row.controller;
+          eval.controller_config = runs[v].config;
+          eval.suite = suite;
+          eval.routes = config.routes;
+          eval.repeats = config.repeats;
+          eval.seed = config.seed;
+          eval.jobs = config.jobs;
+          eval.episode.decision_time_limit_s = config.decision_time_limit_s;
+          eval.out_dir = row_run_dir(config.out_dir, row.name, runs[v], suite);
+          std::error_code ec;
+          eval.resume = config.resume && std::filesystem::exists(eval.out_dir / "run.json", ec);
+          eval.shard = config.shard;
+          eval.first_episode_index = run_offset;
+          eval.stop = config.stop;
+          eval.progress = false;
+          EvalResult r = run_evaluation(eval, registry);
+          result.episodes_done += static_cast<int>(r.records.size());
+          result.partial = r.partial;
+          if (const std::string reason = unusable_row_reason(r.records); !reason.empty() && !r.partial) {
+            error = which + reason;
+            break;
+          }
+          category[k] = r.summary["category"].get<std::string>();
+          got[k][v] = std::move(r.records);
+          finished[k][v] = 1;
+        } catch (const std::exception& e) {
+          error = which + e.what();
           break;
         }
-        categories[r.summary["category"].get<std::string>()] = to_json(r.metrics);
-        records[k][row_index] = r.records;
-      } catch (const std::exception& e) {
-        error = e.what();
-        break;
+        run_offset += suite_episodes[k];
       }
-      suite_offset += suite_episodes[k];
+    }
+    if (result.partial) break;
+    // a suite's cell needs every run of it (a failed row keeps the suites its runs all finished)
+    for (size_t k = 0; k < config.suites.size(); ++k) {
+      if (category[k].empty()) continue;
+      if (std::find(finished[k].begin(), finished[k].end(), 0) != finished[k].end()) continue;
+      categories[category[k]] = category_json(runs, got[k]);
+      for (const auto& run_records : got[k])
+        records[k][row_index].insert(records[k][row_index].end(), run_records.begin(), run_records.end());
     }
     if (result.partial) break;
     ++done;
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (group.rank == 0)
-      std::fprintf(stderr, "[table %zu/%zu rows] %s %s  (elapsed %.0fs, eta %.0fs)\n", done, rows.size(),
-                   row.name.c_str(), error.empty() ? "done" : ("FAILED: " + error).c_str(), elapsed,
-                   elapsed / done * (rows.size() - done));
+      std::fprintf(stderr, "[table %zu/%zu rows, %d/%d episodes] %s %s  (elapsed %.0fs, eta %.0fs)\n", done, rows.size(),
+                   result.episodes_done, result.episodes_expected, row.name.c_str(),
+                   error.empty() ? "done" : ("FAILED: " + error).c_str(), elapsed,
+                   result.episodes_done > 0
+                       ? elapsed / result.episodes_done * std::max(0, result.episodes_expected - result.episodes_done)
+                       : elapsed / done * (rows.size() - done));
     jr["categories"] = categories;
     if (!error.empty()) {
       jr["error"] = error;
@@ -339,6 +486,7 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
                  {"routes_per_suite", config.routes},
                  {"seed", config.seed},
                  {"suites", config.suites},
+                 {"baselines", baselines.string()},
                  {"rows", json_rows}};
   if (!config.shard.whole()) result.json["shard"] = config.shard.name();
   const auto base = config.out_dir / name;
@@ -349,7 +497,7 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
     std::vector<std::string> labels, controllers;
     for (const auto& row : rows) labels.push_back(row.label), controllers.push_back(row.controller);
     result.files_written +=
-        write_table_figures(config.out_dir, config.suites, config.routes, labels, controllers, records);
+        write_table_figures(config.out_dir, baselines, config.suites, config.routes, labels, controllers, records);
   }
   return result;
 }
@@ -402,37 +550,58 @@ TableResult merge_tables(const std::filesystem::path& out, const std::vector<std
     for (const auto& table : shard_tables)
       if (i < table["rows"].size() && table["rows"][i].contains("error")) jr["error"] = table["rows"][i]["error"];
     if (jr.contains("error")) ++result.failed_rows;
+    // the row's runs, as run_table named their folders (config is not needed to read them)
+    std::vector<TableRowRun> row_runs;
+    if (auto seeds = table_rows.at(i).find("seeds")) {
+      for (size_t v = 0; v < seeds->size(); ++v) {
+        const uint64_t seed = seeds->at(v).unsigned_integer();
+        row_runs.push_back({"seed" + std::to_string(seed), nullptr, seed});
+      }
+    } else {
+      row_runs.push_back({"", nullptr, std::nullopt});
+    }
     for (size_t k = 0; k < suites.size(); ++k) {
       const std::string suite = suites.at(k).string();
-      std::vector<std::filesystem::path> runs;
-      bool finished_everywhere = true;
-      for (const auto& dir : shard_dirs) {
-        runs.push_back(row_run_dir(dir, row, suite));
-        std::error_code ec;
-        finished_everywhere = finished_everywhere && std::filesystem::exists(runs.back() / "summary.json", ec);
-      }
-      // a failed row has the runs of the suites before its failure, as in a single run
-      if (jr.contains("error") && !finished_everywhere) continue;
-      EvalResult r = merge_evaluations(row_run_dir(out, row, suite), runs);
-      result.episodes_done += static_cast<int>(r.records.size());
-      if (const std::string reason = unusable_row_reason(r.records); !reason.empty()) {
-        if (!jr.contains("error")) {
-          jr["error"] = reason;
-          ++result.failed_rows;
+      std::vector<std::vector<EpisodeRecord>> per_run;
+      std::string category;
+      bool usable = true, finished = true;
+      for (const TableRowRun& run : row_runs) {
+        std::vector<std::filesystem::path> runs;
+        for (const auto& dir : shard_dirs) {
+          runs.push_back(row_run_dir(dir, row, run, suite));
+          std::error_code ec;
+          finished = finished && std::filesystem::exists(runs.back() / "summary.json", ec);
         }
-        break;
+        // a failed row has the runs of the suites before its failure, as in a single run
+        if (jr.contains("error") && !finished) break;
+        EvalResult r = merge_evaluations(row_run_dir(out, row, run, suite), runs);
+        result.episodes_done += static_cast<int>(r.records.size());
+        if (const std::string reason = unusable_row_reason(r.records); !reason.empty()) {
+          if (!jr.contains("error")) {
+            jr["error"] = (run.seed ? "seed " + std::to_string(*run.seed) + ": " : std::string()) + reason;
+            ++result.failed_rows;
+          }
+          usable = false;
+          break;
+        }
+        category = r.summary["category"].get<std::string>();
+        per_run.push_back(std::move(r.records));
       }
-      jr["categories"][r.summary["category"].get<std::string>()] = to_json(r.metrics);
-      records[k][i] = std::move(r.records);
+      if (!usable) break;
+      if (per_run.size() != row_runs.size()) continue;
+      jr["categories"][category] = category_json(row_runs, per_run);
+      for (const auto& run_records : per_run) records[k][i].insert(records[k][i].end(), run_records.begin(), run_records.end());
     }
     json_rows.push_back(jr);
   }
   result.episodes_expected = result.episodes_done;
+  const std::filesystem::path baselines = fields.string_or("baselines", data_path("baselines").string());
   result.json = {{"run", run_info()},
                  {"repeats", fields["repeats"].integer(1)},
                  {"routes_per_suite", fields["routes"].integer(-1)},
                  {"seed", fields["seed"].unsigned_integer()},
                  {"suites", identity["suites"]},
+                 {"baselines", baselines.string()},
                  {"rows", json_rows}};
   nlohmann::json recorded = identity;
   recorded["run"] = run_info();
@@ -440,7 +609,7 @@ TableResult merge_tables(const std::filesystem::path& out, const std::vector<std
   const auto base = out / name;
   result.markdown = write_table_files(result.json, base);
   result.files_written = base.string() + ".{md,json,csv}";
-  result.files_written += write_table_figures(out, identity["suites"].get<std::vector<std::string>>(),
+  result.files_written += write_table_figures(out, baselines, identity["suites"].get<std::vector<std::string>>(),
                                               static_cast<int>(fields["routes"].integer(-1)), labels, controllers,
                                               records);
   return result;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,7 +24,34 @@ struct TableRow {
   nlohmann::json config = nlohmann::json::object();
   std::vector<std::string> sets;
   nlohmann::json paper;  ///< {"table", "planner", "controller"} or null
+  /// A row of a learned method: the training method (`offroad train METHOD`) whose checkpoints
+  /// <baselines>/<method>/seed<S>/policy.ckpt the row evaluates, one run per seed, the checkpoint
+  /// given to the controller as config[checkpoint_key]. Empty: the row needs no checkpoint.
+  std::string method;
+  std::vector<uint64_t> seeds;               ///< with a method: the seeds to evaluate (default {0})
+  std::string checkpoint_key = "checkpoint"; ///< the controller parameter that takes the file
+  /// The folder under <baselines> that holds the seeds (default: the method's name); an ablation of
+  /// a method gets its own, e.g. "tadpo-res".
+  std::string folder;
+  /// `offroad train` options of the row's training (--retrain): {"student_base": "none|pid",
+  /// "student_sensor": "depth|height_patch", "student_guidance": "sparse|dense", "teacher_base":
+  /// "none|pid"}; empty: the profile's.
+  std::string student_base, student_sensor, student_guidance, teacher_base;
 };
+
+/// One evaluation run of a row: a row without a method has one; a learned row has one per seed.
+struct TableRowRun {
+  std::string folder;   ///< under runs/<row>/: "" (no method) or "seed<S>"
+  nlohmann::json config;
+  std::optional<uint64_t> seed;
+};
+
+/// A row's runs, its checkpoints taken from `baselines` (the bundled baselines/ by default).
+std::vector<TableRowRun> table_row_runs(const TableRow& row, const std::filesystem::path& baselines);
+/// The checkpoint of a seed: <baselines>/<folder>/seed<S>/policy.ckpt.
+std::filesystem::path table_checkpoint(const std::filesystem::path& baselines, const std::string& folder, uint64_t seed);
+/// A learned row's folder under <baselines>: TableRow::folder, or the method's name.
+std::string table_row_folder(const TableRow& row);
 
 /// Loads baselines/rows.json. Throws InputError naming the file and field.
 std::vector<TableRow> load_table_rows();
@@ -45,6 +73,9 @@ struct TableConfig {
   /// Per-decision wall-clock limit (seconds, 0: none): EpisodeOptions::decision_time_limit_s.
   double decision_time_limit_s = kDefaultDecisionLimit;
   std::filesystem::path out_dir = "results";
+  /// Where the learned rows' checkpoints are (<method>/seed<S>/policy.ckpt) and the learning curves
+  /// are read from; empty: the bundled baselines/ (data_path).
+  std::filesystem::path baselines_dir;
   /// Base name of the files; empty: "table" for all rows, the row set's name ("model_based") for a
   /// set, "table_custom" for a list of rows.
   std::string name;
@@ -69,7 +100,14 @@ struct TableResult {
   bool secondary_rank = false;  ///< an MPI rank other than 0: rank 0 wrote the files
 };
 
-/// Evaluates every selected row on every suite. A row that fails (unknown controller, an exception)
+/// The rows a table of this config evaluates: baselines/rows.json plus config.rows_file, selected
+/// by config.rows. Throws InputError naming the file, field or row.
+std::vector<TableRow> table_rows(const TableConfig& config);
+/// config.baselines_dir, or the bundled baselines/ when it is empty.
+std::filesystem::path table_baselines(const TableConfig& config);
+
+/// Evaluates every selected row on every suite (a learned row once per seed: its metrics pool the
+/// seeds' episodes, its "seeds" entry gives each seed's means and their mean and std). A row that fails (unknown controller, an exception)
 /// is reported in the table and the other rows still run. A finished run that is not a shard then
 /// draws routes_<suite>.png per suite and learning_curves.png (from data_path("baselines")) into
 /// out_dir; a picture that cannot be drawn is a warning on stderr, not a failure.

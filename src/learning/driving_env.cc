@@ -140,7 +140,7 @@ Renderer& DrivingEnv::renderer() {
 
 EnvObservation DrivingEnv::observe() {
   Observation obs = world_.world->observe(world_spec_);
-  if (student_) obs.depth = renderer().depth(world_.world->data(), config_.inputs.camera_size, config_.inputs.camera_size);
+  if (student_ && config_.inputs.student_sensor == StudentSensor::depth) obs.depth = renderer().depth(world_.world->data(), config_.inputs.camera_size, config_.inputs.camera_size);
   DrivingObserver::Assembled assembled = observer_.assemble(obs);
   EnvObservation out;
   if (config_.observation == DrivingObservationKind::teacher) {

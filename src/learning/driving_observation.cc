@@ -36,6 +36,9 @@ nlohmann::json to_json(const DrivingObservationConfig& c) {
           {"dense_spacing_m", c.dense_spacing_m},
           {"dense_source", dense_name(c.dense_source)},
           {"teacher_base", base_name(c.teacher_base)},
+          {"student_base", base_name(c.student_base)},
+          {"student_sensor", c.student_sensor == StudentSensor::depth ? "depth" : "height_patch"},
+          {"student_guidance", c.student_guidance == StudentGuidance::sparse ? "sparse" : "dense"},
           {"dense_budget", c.dense_budget},
           {"dense_replan_period_s", c.dense_replan_period_s},
           {"height_patch_size", c.height_patch_size},
@@ -53,7 +56,7 @@ nlohmann::json to_json(const DrivingObservationConfig& c) {
 }
 
 DrivingObservationConfig driving_observation_config_from_json(const JsonField& f) {
-  f.expect_only({"dense_points", "dense_spacing_m", "dense_source", "teacher_base", "dense_budget", "dense_replan_period_s",
+  f.expect_only({"dense_points", "dense_spacing_m", "dense_source", "teacher_base", "student_base", "student_sensor", "student_guidance", "dense_budget", "dense_replan_period_s",
                  "height_patch_size", "height_patch_resolution_m", "camera_size", "frame_stack", "max_depth_m",
                  "sparse_points", "sparse_spacing_m", "sparse_source", "sparse_budget", "sparse_replan_period_s",
                  "sparse_deviation_m", "sparse_min_replan_interval_s"});
@@ -67,6 +70,15 @@ DrivingObservationConfig driving_observation_config_from_json(const JsonField& f
   const std::string base = f.string_or("teacher_base", base_name(c.teacher_base));
   if (base != "none" && base != "pid") f["teacher_base"].fail("must be \"none\" or \"pid\"");
   c.teacher_base = base == "pid" ? TeacherBase::pid : TeacherBase::none;
+  const std::string student_base = f.string_or("student_base", base_name(c.student_base));
+  if (student_base != "none" && student_base != "pid") f["student_base"].fail("must be \"none\" or \"pid\"");
+  c.student_base = student_base == "pid" ? TeacherBase::pid : TeacherBase::none;
+  const std::string sensor = f.string_or("student_sensor", "depth");
+  if (sensor != "depth" && sensor != "height_patch") f["student_sensor"].fail("must be \"depth\" or \"height_patch\"");
+  c.student_sensor = sensor == "depth" ? StudentSensor::depth : StudentSensor::height_patch;
+  const std::string guidance = f.string_or("student_guidance", "sparse");
+  if (guidance != "sparse" && guidance != "dense") f["student_guidance"].fail("must be \"sparse\" or \"dense\"");
+  c.student_guidance = guidance == "sparse" ? StudentGuidance::sparse : StudentGuidance::dense;
   c.dense_budget = f.integer_or("dense_budget", c.dense_budget, 1, 1LL << 40);
   c.dense_replan_period_s = f.number_or("dense_replan_period_s", c.dense_replan_period_s, 0.01, 60.0);
   c.height_patch_size = static_cast<int>(f.integer_or("height_patch_size", c.height_patch_size, 1, 1000));
@@ -101,13 +113,22 @@ int teacher_observation_size(const DrivingObservationConfig& c) {
 int teacher_base_offset(const DrivingObservationConfig& c) {
   return c.teacher_base == TeacherBase::pid ? teacher_observation_size(c) - 2 : -1;
 }
-int student_vector_size(const DrivingObservationConfig& c) { return kProprioception + 2 * c.sparse_points; }
+int student_vector_size(const DrivingObservationConfig& c) {
+  return kProprioception + 2 * (c.student_guidance == StudentGuidance::dense ? c.dense_points : c.sparse_points) +
+         (c.student_sensor == StudentSensor::height_patch ? c.height_patch_size * c.height_patch_size : 0) +
+         (c.student_base == TeacherBase::pid ? 2 : 0);
+}
+int student_base_offset(const DrivingObservationConfig& c) {
+  return c.student_base == TeacherBase::pid ? student_vector_size(c) - 2 : -1;
+}
 
 ObservationLayout student_layout(const DrivingObservationConfig& c) {
   ObservationLayout layout;
   layout.vector_size = student_vector_size(c);
-  layout.image_channels = c.frame_stack;
-  layout.image_height = layout.image_width = c.camera_size;
+  if (c.student_sensor == StudentSensor::depth) {
+    layout.image_channels = c.frame_stack;
+    layout.image_height = layout.image_width = c.camera_size;
+  }
   return layout;
 }
 
@@ -135,7 +156,8 @@ DrivingObserver::DrivingObserver(const DrivingObservationConfig& config, bool te
                                  std::shared_ptr<PlanningGridCache> grids)
     : config_(config), teacher_(teacher), student_(student), grids_(std::move(grids)) {
   validate(config);
-  if (teacher_ && config_.dense_source == DenseSource::mppi) {
+  const bool dense_for_student = student_ && config_.student_guidance == StudentGuidance::dense;
+  if ((teacher_ || dense_for_student) && config_.dense_source == DenseSource::mppi) {
     dense_planner_ = std::make_unique<MppiPlanner>("mppi-d");
     dense_planner_->mutable_parameters().configure({{"budget", config_.dense_budget}}, "dense guidance");
   }
@@ -149,10 +171,11 @@ DrivingObserver::DrivingObserver(const DrivingObservationConfig& config, bool te
 
 ObservationSpec DrivingObserver::spec() const {
   ObservationSpec spec;
-  spec.height_patch = teacher_;
+  const bool student_depth = student_ && config_.student_sensor == StudentSensor::depth;
+  spec.height_patch = teacher_ || (student_ && !student_depth);
   spec.height_patch_size = config_.height_patch_size;
   spec.height_patch_resolution = config_.height_patch_resolution_m;
-  spec.depth = student_;
+  spec.depth = student_depth;
   spec.camera_width = spec.camera_height = config_.camera_size;
   return spec;
 }
@@ -184,12 +207,20 @@ void DrivingObserver::reset(const EpisodeContext& context) {
   dense_polyline_ = Polyline();
   dense_progress_ = 0.0;
   sparse_waypoints_.clear();
+  if (student_ && config_.student_base == TeacherBase::pid) {
+    Parameters defaults;
+    PidTracker::declare(defaults);
+    student_tracker_.configure(defaults);
+    student_tracker_.reset(vehicle_, context.control_dt);
+    student_tracker_.set_path(reference_.points());
+  }
   if (student_ && config_.sparse_source == SparseSource::reference) {
     // fixed for the episode: every sparse_spacing_m of arc length, ending at the goal
     for (double s = config_.sparse_spacing_m; s < reference_.length(); s += config_.sparse_spacing_m)
       sparse_waypoints_.push_back(reference_.point_at(s));
     sparse_waypoints_.push_back(route_->goal);
     have_sparse_ = true;
+    if (config_.student_base == TeacherBase::pid) student_tracker_.set_path(sparse_waypoints_);
   }
   frames_.clear();
 }
@@ -240,6 +271,8 @@ void DrivingObserver::update_sparse(const Observation& observation) {
   sparse_waypoints_ = sparse_planner_->plan(request).waypoints;
   sparse_time_ = time;
   have_sparse_ = true;
+  // as mppi-s+pid follows its waypoints (planner_controllers.cc)
+  if (config_.student_base == TeacherBase::pid && !sparse_waypoints_.empty()) student_tracker_.set_path(sparse_waypoints_);
 }
 
 std::vector<float> proprioception_features(const Observation& obs) {
@@ -278,16 +311,23 @@ std::vector<float> teacher_features(const DrivingObservationConfig& config, cons
   return v;
 }
 
-std::vector<float> DrivingObserver::teacher_vector(const Observation& obs) {
+std::vector<Vec2> DrivingObserver::dense_points_now(const Observation& obs) {
+  // once per assemble(): the teacher and a dense-guided student read the same points
+  if (dense_now_valid_) return dense_now_;
   update_dense(obs);
   const Vec2 p = obs.state.pose.position();
-  std::vector<Vec2> points;
   if (config_.dense_source == DenseSource::reference) {
-    points = reference_.resample(reference_progress_, config_.dense_spacing_m, config_.dense_points);
+    dense_now_ = reference_.resample(reference_progress_, config_.dense_spacing_m, config_.dense_points);
   } else {
     dense_progress_ = dense_polyline_.project(p, dense_progress_ - 2.0, dense_progress_ + 20.0);
-    points = dense_polyline_.resample(dense_progress_, config_.dense_spacing_m, config_.dense_points);
+    dense_now_ = dense_polyline_.resample(dense_progress_, config_.dense_spacing_m, config_.dense_points);
   }
+  dense_now_valid_ = true;
+  return dense_now_;
+}
+
+std::vector<float> DrivingObserver::teacher_vector(const Observation& obs) {
+  const std::vector<Vec2> points = dense_points_now(obs);
   if (config_.teacher_base == TeacherBase::pid) {
     const Action base = tracker_.track(obs.state, tracker_speed_);
     return teacher_features(config_, obs, points, route_->goal, &base);
@@ -296,8 +336,19 @@ std::vector<float> DrivingObserver::teacher_vector(const Observation& obs) {
 }
 
 std::vector<float> DrivingObserver::student_vector(const Observation& obs) {
-  update_sparse(obs);
   std::vector<float> v = proprioception_features(obs);
+  if (config_.student_guidance == StudentGuidance::dense) {
+    // the teacher's dense points, scaled as in the teacher vector
+    const double scale = 1.0 / (config_.dense_points * config_.dense_spacing_m);
+    for (const Vec2& w : dense_points_now(obs)) {
+      const Vec2 local = obs.state.pose.to_local(w);
+      v.push_back(clampf(local.x * scale, 3.0));
+      v.push_back(clampf(local.y * scale, 3.0));
+    }
+    append_student_extras(obs, v);
+    return v;
+  }
+  update_sparse(obs);
   // the next waypoints are those more than a metre ahead of the vehicle's projection on them
   const Vec2 p = obs.state.pose.position();
   size_t next = sparse_waypoints_.size() - 1;
@@ -318,7 +369,22 @@ std::vector<float> DrivingObserver::student_vector(const Observation& obs) {
     v.push_back(clampf(local.x / config_.sparse_spacing_m, 5.0));
     v.push_back(clampf(local.y / config_.sparse_spacing_m, 5.0));
   }
+  append_student_extras(obs, v);
   return v;
+}
+
+void DrivingObserver::append_student_extras(const Observation& obs, std::vector<float>& v) {
+  if (config_.student_sensor == StudentSensor::height_patch) {
+    if (static_cast<int>(obs.height_patch.heights.size()) != config_.height_patch_size * config_.height_patch_size)
+      throw std::logic_error("internal error: the observation has no height patch of the configured size");
+    for (float h : obs.height_patch.heights) v.push_back(clampf(h / 2.0, 5.0));  // as the teacher's
+  }
+  if (config_.student_base == TeacherBase::pid) {
+    const Action base = student_tracker_.track(obs.state);
+    v.push_back(clampf(base.steer, 1.0));
+    v.push_back(clampf(base.throttle, 1.0));
+  }
+  OFFROAD_CHECK(static_cast<int>(v.size()) == student_vector_size(config_), "student observation size");
 }
 
 void DrivingObserver::push_depth(const Image& depth) {
@@ -339,12 +405,15 @@ void DrivingObserver::push_depth(const Image& depth) {
 
 DrivingObserver::Assembled DrivingObserver::assemble(const Observation& observation) {
   OFFROAD_CHECK(route_, "DrivingObserver::assemble before reset");
+  dense_now_valid_ = false;
   Assembled out;
   if (teacher_) out.teacher = teacher_vector(observation);
   if (student_) {
     out.student = student_vector(observation);
-    push_depth(observation.depth);
-    out.image = frames_;
+    if (config_.student_sensor == StudentSensor::depth) {
+      push_depth(observation.depth);
+      out.image = frames_;
+    }
   }
   first_frame_ = false;
   return out;

@@ -51,6 +51,22 @@ enum class TeacherBase {
   pid,
 };
 
+/// What the student perceives the terrain with.
+enum class StudentSensor {
+  depth,         ///< the onboard depth camera (the paper's student)
+  /// The teacher's exact local height patch instead of the camera (no image): an ablation that
+  /// separates "what the student sees" from "how it learns" (docs/learning.md, "Student sensor").
+  height_patch,
+};
+
+/// Which waypoints the student follows.
+enum class StudentGuidance {
+  sparse,  ///< the next sparse_points MPPI-s waypoints (the paper's student)
+  /// The teacher's dense MPPI-d points in place of the sparse waypoints: an ablation, the control
+  /// that says how much of the gap to the teacher is the planning MPPI-d does for it.
+  dense,
+};
+
 /// Everything that shapes the two observations. Stored in every checkpoint, so a controller
 /// rebuilds exactly what the policy was trained on.
 struct DrivingObservationConfig {
@@ -58,6 +74,13 @@ struct DrivingObservationConfig {
   double dense_spacing_m = 3.0;
   DenseSource dense_source = DenseSource::mppi;
   TeacherBase teacher_base = TeacherBase::none;
+  /// What the student's policy adds its output to: none (the paper's student) or pid - the PID
+  /// tracker's action on the sparse waypoints (what mppi-s+pid does) appended to the student vector
+  /// and added to the policy's mean, as teacher_base does for the teacher. An ablation (docs/learning.md,
+  /// "Residual student"): `offroad train <student method> --student-base pid`.
+  TeacherBase student_base = TeacherBase::none;
+  StudentSensor student_sensor = StudentSensor::depth;
+  StudentGuidance student_guidance = StudentGuidance::sparse;
   /// MPPI-d model steps per plan. Departure from the paper: training plans at the real-time budget
   /// (1/16 of the default), since the full budget holds the teacher to ~180 env steps/s on two cores
   /// against ~720 (docs/learning.md); the `teacher` controller plans at the full budget at test time.
@@ -89,8 +112,12 @@ void validate(const DrivingObservationConfig& config);
 int teacher_observation_size(const DrivingObservationConfig& config);
 /// Where the base action sits in the teacher vector (teacher_base pid), else -1.
 int teacher_base_offset(const DrivingObservationConfig& config);
-/// Values in the student vector: proprioception + 2 per sparse waypoint.
+/// Values in the student vector: proprioception + 2 per sparse waypoint (2 per dense point with
+/// student_guidance dense) (+ the height patch with
+/// student_sensor height_patch) (+ the base action's 2 with student_base pid, last).
 int student_vector_size(const DrivingObservationConfig& config);
+/// Where the base action sits in the student vector (student_base pid), else -1.
+int student_base_offset(const DrivingObservationConfig& config);
 /// The student image: frame_stack x camera_size x camera_size.
 ObservationLayout student_layout(const DrivingObservationConfig& config);
 ObservationLayout teacher_layout(const DrivingObservationConfig& config);
@@ -147,6 +174,12 @@ class DrivingObserver {
   void update_dense(const Observation& observation);
   void update_sparse(const Observation& observation);
   std::vector<float> teacher_vector(const Observation& observation);
+  /// The dense guidance's points ahead of the vehicle now (replanning MPPI-d when due).
+  std::vector<Vec2> dense_points_now(const Observation& observation);
+  /// The student vector's tail: the height patch (student_sensor) and the base action (student_base).
+  void append_student_extras(const Observation& observation, std::vector<float>& v);
+  std::vector<Vec2> dense_now_;
+  bool dense_now_valid_ = false;
   std::vector<float> student_vector(const Observation& observation);
   void push_depth(const Image& depth);
 
@@ -160,6 +193,7 @@ class DrivingObserver {
   std::unique_ptr<MppiPlanner> dense_planner_;
   PidTracker tracker_;             ///< teacher_base pid: follows the dense guidance
   double tracker_speed_ = -1.0;    ///< the plan's speed about a second ahead (-1: the tracker's own)
+  PidTracker student_tracker_;     ///< student_base pid: follows the sparse waypoints at its cruise speed
   std::unique_ptr<SparsePlanner> sparse_planner_;
   bool have_dense_ = false, have_sparse_ = false, first_frame_ = true;
   double dense_time_ = 0.0, sparse_time_ = 0.0;

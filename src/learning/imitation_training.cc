@@ -108,9 +108,10 @@ TrainResult run_imitation_training(const TrainOptions& options, TrainProfile pro
 
   // the teacher and the observation config it was trained with, checked before any work
   const std::filesystem::path teacher_file =
-      options.teacher.empty() ? default_run_dir("teacher", options.seed) / "policy.ckpt" : options.teacher;
+      options.teacher.empty() ? default_checkpoint("teacher") : options.teacher;
   const DrivingPolicy teacher = load_driving_policy(teacher_file, PolicyRole::teacher);
   profile.env.inputs = teacher.inputs;
+  apply_student_base(options, profile);
   say(out_stream, "teacher: " + teacher_file.string() + " (" + std::to_string(teacher.metadata.steps) + " steps)");
 
   const auto routes = std::make_shared<const std::vector<DrivingRoute>>(profile_routes(profile.routes));

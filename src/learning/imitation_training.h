@@ -2,7 +2,7 @@
 // teacher without PPO's loop (run_training dispatches here; ppo+bc is PPO-shaped and lives in
 // training_pipeline.cc).
 //
-//   bc      the teacher (baselines/teacher/seed<S>/policy.ckpt) drives with its privileged inputs
+//   bc      the teacher (baselines/teacher/seed0/policy.ckpt) drives with its privileged inputs
 //           while the student's observations are recorded (offline_teacher_steps_per_env x envs
 //           steps), then BC (bc.h) on that buffer
 //   iql     the same buffer, then IQL (iql.h)

@@ -7,6 +7,12 @@
 
 namespace offroad::learning {
 
+namespace {
+// MPPI-d's budget at test time (the dense planners' default, planning/): the teacher's, and a
+// dense-guided student's
+constexpr long long kTestDenseBudget = 400000;
+}  // namespace
+
 std::filesystem::path default_run_dir(const std::string& method, uint64_t seed) {
   return data_path("baselines/" + method + "/seed" + std::to_string(seed));
 }
@@ -22,7 +28,7 @@ LearnedController::LearnedController(std::string method, PolicyRole role) : meth
     parameters_
         .string("dense_guidance", "mppi", {"mppi", "reference"},
                 "the teacher's dense waypoints: MPPI-d's (the paper's) or the route's reference path (as trained)")
-        .integer("dense_budget", 400000, 1000, 1LL << 32, "MPPI-d model steps per plan");
+        .integer("dense_budget", kTestDenseBudget, 1000, 1LL << 32, "MPPI-d model steps per plan");
   }
 }
 
@@ -42,6 +48,9 @@ void LearnedController::reset(const EpisodeContext& context) {
   if (role_ == PolicyRole::teacher) {
     inputs.dense_source = parameters_.get_string("dense_guidance") == "mppi" ? DenseSource::mppi : DenseSource::reference;
     inputs.dense_budget = parameters_.get_integer("dense_budget");
+  } else if (inputs.student_guidance == StudentGuidance::dense) {
+    // the dense-guidance ablation plans MPPI-d at test time as the teacher does (its default budget)
+    inputs.dense_budget = kTestDenseBudget;
   }
   observer_ = std::make_unique<DrivingObserver>(inputs, role_ == PolicyRole::teacher, role_ == PolicyRole::student);
   observer_->reset(context);

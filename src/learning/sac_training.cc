@@ -24,6 +24,7 @@ void say(std::ostream* progress, const std::string& line) {
 }  // namespace
 
 TrainResult run_sac_training(const TrainOptions& options, TrainProfile profile, std::ostream* progress) {
+  apply_student_base(options, profile);  // SAC has no residual form: refuses --student-base
   const std::string& method = options.method;
   if (method != "sac" && method != "sac+teacher")
     throw InputError("train: run_sac_training got method \"" + method + "\" (known: sac, sac+teacher)");
@@ -39,7 +40,7 @@ TrainResult run_sac_training(const TrainOptions& options, TrainProfile profile, 
   std::optional<DrivingPolicy> teacher;
   std::filesystem::path teacher_file;
   if (with_teacher) {
-    teacher_file = options.teacher.empty() ? default_run_dir("teacher", options.seed) / "policy.ckpt" : options.teacher;
+    teacher_file = options.teacher.empty() ? default_checkpoint("teacher") : options.teacher;
     teacher = load_driving_policy(teacher_file, PolicyRole::teacher);
     profile.env.inputs = teacher->inputs;
     say(progress, "teacher: " + teacher_file.string() + " (" + std::to_string(teacher->metadata.steps) + " steps)");

@@ -1,7 +1,7 @@
 // `offroad train sac|sac+teacher`: the SAC rows' recipe (run_training dispatches here).
 //
 //   sac          SAC on the student observation, the same reward as PPO / TADPO
-//   sac+teacher  the frozen teacher (baselines/teacher/seed<S>/policy.ckpt) first drives with its
+//   sac+teacher  the frozen teacher (baselines/teacher/seed0/policy.ckpt) first drives with its
 //                privileged inputs while the student's observations are recorded; those
 //                teacher_fraction x replay_capacity transitions are frozen into the replay
 //                buffer (sac.h), then SAC trains as `sac` does

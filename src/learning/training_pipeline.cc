@@ -221,6 +221,49 @@ TeacherData fill_teacher_buffer_reporting(VecEnv& env, TeacherPolicy& teacher, i
   return data;
 }
 
+const std::vector<std::string>& training_methods() {
+  static const std::vector<std::string> methods = {"teacher", "tadpo", "ppo",  "ppo+bc",     "bc",
+                                                   "dagger",  "iql",   "sac",  "sac+teacher"};
+  return methods;
+}
+
+void apply_student_base(const TrainOptions& options, TrainProfile& profile) {
+  const std::string& method = options.method;
+  if (!options.student_base.empty()) {
+    if (method == "teacher") throw InputError("train: --student-base applies to the student methods, not the teacher");
+    if (method == "sac" || method == "sac+teacher")
+      throw InputError("train: --student-base is not available for " + method +
+                       " (its tanh-squashed policy has no residual form here)");
+    if (options.student_base != "none" && options.student_base != "pid")
+      throw InputError("train: --student-base must be none or pid, not \"" + options.student_base + "\"");
+    profile.env.inputs.student_base = options.student_base == "pid" ? TeacherBase::pid : TeacherBase::none;
+  }
+  if (!options.student_sensor.empty()) {
+    if (method == "teacher") throw InputError("train: --student-sensor applies to the student methods, not the teacher");
+    if (method == "sac" || method == "sac+teacher")
+      throw InputError("train: --student-sensor is not available for " + method + " (its networks take the camera)");
+    if (options.student_sensor != "depth" && options.student_sensor != "height_patch")
+      throw InputError("train: --student-sensor must be depth or height_patch, not \"" + options.student_sensor + "\"");
+    profile.env.inputs.student_sensor =
+        options.student_sensor == "depth" ? StudentSensor::depth : StudentSensor::height_patch;
+  }
+  if (!options.student_guidance.empty()) {
+    if (method == "teacher" || method == "sac" || method == "sac+teacher")
+      throw InputError("train: --student-guidance applies to the student methods but sac and sac+teacher, not " + method);
+    if (options.student_guidance != "sparse" && options.student_guidance != "dense")
+      throw InputError("train: --student-guidance must be sparse or dense, not \"" + options.student_guidance + "\"");
+    profile.env.inputs.student_guidance =
+        options.student_guidance == "sparse" ? StudentGuidance::sparse : StudentGuidance::dense;
+  }
+  if (method == "teacher") profile.env.inputs.student_base = TeacherBase::none;
+  if (profile.env.inputs.student_base == TeacherBase::pid) {
+    profile.student_network.base_action_offset = student_base_offset(profile.env.inputs);
+    profile.student_network.initial_log_std = std::min(profile.student_network.initial_log_std, -1.0);
+  }
+}
+
+bool learns_from_teacher(const std::string& method) { return method != "teacher" && method != "ppo" && method != "sac"; }
+
 TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
   const std::string& method = options.method;
   if (!options.teacher_base.empty() && method != "teacher")
@@ -228,9 +271,11 @@ TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
   if (method == "sac" || method == "sac+teacher") return run_sac_training(options, train_profile(options.profile), progress);
   if (method == "bc" || method == "dagger" || method == "iql")
     return run_imitation_training(options, train_profile(options.profile), progress);
-  if (method != "teacher" && method != "tadpo" && method != "ppo" && method != "ppo+bc")
-    throw InputError("train: unknown method \"" + method +
-                     "\" (known: teacher, tadpo, ppo, ppo+bc, bc, dagger, iql, sac, sac+teacher)");
+  if (method != "teacher" && method != "tadpo" && method != "ppo" && method != "ppo+bc") {
+    std::string known;
+    for (const auto& m : training_methods()) known += (known.empty() ? "" : ", ") + m;
+    throw InputError("train: unknown method \"" + method + "\" (known: " + known + ")");
+  }
   const bool with_teacher = method == "tadpo" || method == "ppo+bc";
   TrainProfile profile = train_profile(options.profile);
   if (!options.teacher_base.empty()) {
@@ -247,12 +292,13 @@ TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
   std::filesystem::path teacher_file;
   if (with_teacher) {
     const std::filesystem::path& file = teacher_file =
-        options.teacher.empty() ? default_run_dir("teacher", options.seed) / "policy.ckpt" : options.teacher;
+        options.teacher.empty() ? default_checkpoint("teacher") : options.teacher;
     teacher = load_driving_policy(file, PolicyRole::teacher);
     profile.env.inputs = teacher->inputs;
     say(progress, "teacher: " + file.string() + " (" + std::to_string(teacher->metadata.steps) + " steps)");
   }
 
+  apply_student_base(options, profile);
   if (method == "teacher" && profile.env.inputs.teacher_base == TeacherBase::pid) {
     profile.teacher_network.base_action_offset = teacher_base_offset(profile.env.inputs);
     // the base already drives: exploration noise of std 0.6 (log-std -0.5) on top of it mostly

@@ -76,9 +76,17 @@ struct TrainOptions {
   std::string profile = "quick";
   uint64_t seed = 0;
   std::filesystem::path out;         ///< empty: default_run_dir(method, seed)
-  std::filesystem::path teacher;     ///< all but teacher, ppo, sac: the teacher checkpoint (empty: baselines/teacher/seed<S>/policy.ckpt)
+  std::filesystem::path teacher;     ///< all but teacher, ppo, sac: the teacher checkpoint (empty: baselines/teacher/seed0/policy.ckpt)
   /// teacher only: "none" or "pid" (TeacherBase); empty: the profile's.
   std::string teacher_base;
+  /// student methods but sac and sac+teacher: "none" or "pid" (DrivingObservationConfig::student_base);
+  /// empty: the profile's.
+  std::string student_base;
+  /// student methods but sac and sac+teacher: "depth" or "height_patch"
+  /// (DrivingObservationConfig::student_sensor); empty: the profile's (depth).
+  std::string student_sensor;
+  /// student methods but sac and sac+teacher: "sparse" or "dense" (StudentGuidance); empty: sparse.
+  std::string student_guidance;
 };
 
 struct TrainResult {
@@ -88,6 +96,18 @@ struct TrainResult {
   double seconds = 0.0;              ///< whole run, wall-clock
   IterationStats last;
 };
+
+/// The methods `offroad train` knows, in the order a full retrain runs them (the teacher first).
+const std::vector<std::string>& training_methods();
+/// Whether a method learns from the frozen teacher's checkpoint (TrainOptions::teacher): all but
+/// teacher, ppo and sac.
+bool learns_from_teacher(const std::string& method);
+
+/// --student-base: validates options.student_base for the method and, with "pid" (or a profile whose
+/// inputs already say pid), makes `profile`'s student a residual policy: the inputs' student_base and
+/// the student network's base_action_offset (a residual starts at std 0.37, as the teacher does).
+/// Call after profile.env.inputs is final (a student takes its teacher's). InputError naming the value.
+void apply_student_base(const TrainOptions& options, TrainProfile& profile);
 
 /// Runs one training. Progress lines (steps/s, ETA) go to `progress` (may be null). Throws
 /// InputError for an unknown method or profile, or an unusable teacher checkpoint.

@@ -27,6 +27,11 @@ TEST(Cli, UnknownControllerSuiteAndIndex) {
   expect_input_error(run("table --rows core --decision-limit abc"), "--decision-limit");
   expect_input_error(run("train teacher --teacher-base spline"), "--teacher-base must be none or pid");
   expect_input_error(run("train tadpo --teacher-base pid"), "--teacher-base applies to the teacher only");
+  expect_input_error(run("train teacher --student-base pid"), "--student-base applies to the student methods");
+  expect_input_error(run("train sac --student-base pid"), "--student-base is not available for sac");
+  expect_input_error(run("train ppo --student-base spline"), "--student-base must be none or pid");
+  expect_input_error(run("train ppo --student-sensor lidar"), "--student-sensor must be depth or height_patch");
+  expect_input_error(run("train sac+teacher --student-sensor height_patch"), "--student-sensor is not available");
 }
 
 TEST(Cli, BadControllerConfigNamesTheParameter) {

@@ -16,6 +16,8 @@
 #include <sstream>
 #include <string>
 
+#include "../temp_dir.h"
+
 extern char** environ;
 
 namespace offroad::test {
@@ -39,14 +41,6 @@ inline CommandResult shell(const std::string& command) {
 /// Runs `offroad ARGS`; `prefix` goes before the binary (environment assignments, a launcher).
 inline CommandResult run(const std::string& args, const std::string& prefix = "") {
   return shell(prefix + (prefix.empty() ? "" : " ") + OFFROAD_BINARY + std::string(" ") + args);
-}
-
-/// A fresh, empty folder under the build's test_tmp.
-inline std::filesystem::path temp_dir(const std::string& name) {
-  const std::filesystem::path dir = std::filesystem::path(OFFROAD_TEST_TMP) / name;
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
 }
 
 inline void expect_input_error(const CommandResult& r, const std::string& needle) {

@@ -8,6 +8,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "../temp_dir.h"
 #include "harness/figures.h"
 #include "harness/run_files.h"
 #include "harness/table.h"
@@ -20,12 +21,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path temp_dir(const std::string& name) {
-  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "figures" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+fs::path temp_dir(const std::string& name) { return test::temp_dir("figures/" + name); }
 
 Route flat_route(const std::string& id, uint64_t seed, Vec2 start, Vec2 goal) {
   Route r;

@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "../planning/planning_test_terrains.h"
+#include "core/json_reader.h"
 #include "harness/episode.h"
 #include "learning/actor_critic.h"
 #include "learning/driving_observation.h"
@@ -198,6 +199,87 @@ TEST(ResidualTeacher, ZeroNetworkOnThePidBaseDrivesToTheGoal) {
   }
   std::printf("[residual teacher] completion with the pid base %.2f, without %.2f\n", completion[0], completion[1]);
   EXPECT_LT(completion[1], 0.2);
+}
+
+// The student's ablation (student_base pid): a zeroed network on the PID tracker of the sparse
+// waypoints drives to the goal (as mppi-s+pid would); without the base it stands still. The base
+// rows pass the normaliser unchanged, and the checkpoint's inputs make the controller rebuild them.
+TEST(ResidualStudent, ZeroNetworkOnThePidBaseDrivesToTheGoal) {
+  const auto dir = scratch("residual_student");
+  auto terrain = std::make_shared<const Terrain>(offroad::testing::flat(120.0));
+  const Route route = straight_route(30.0);
+  ControllerRegistry registry;
+  register_learning_controllers(registry);
+  double completion[2] = {0, 0};
+  for (const bool residual : {true, false}) {
+    DrivingObservationConfig inputs;
+    inputs.sparse_source = SparseSource::reference;  // no MPPI-s: the test is about the base
+    inputs.sparse_spacing_m = 10.0;
+    inputs.student_base = residual ? TeacherBase::pid : TeacherBase::none;
+    ASSERT_EQ(student_base_offset(inputs), residual ? student_vector_size(inputs) - 2 : -1);
+    ASSERT_EQ(student_vector_size(inputs), 8 + 2 * inputs.sparse_points + (residual ? 2 : 0));
+    ActorCriticConfig config;
+    config.actor_hidden = config.critic_hidden = {16};
+    config.base_action_offset = student_base_offset(inputs);
+    ActorCritic network(student_layout(inputs), 2, config, 6);
+    nn::Matrix raw = nn::Matrix::Random(student_vector_size(inputs), 16) * 3.0f;
+    raw.array() += 2.0f;
+    network.update_normalizer(raw);
+    if (residual) EXPECT_TRUE(network.normalize(raw).bottomRows(2).isApprox(raw.bottomRows(2)));
+    network.visit_parameters("", [](const std::string& name, nn::Parameter& p) {
+      if (name.find("actor") != std::string::npos) p.value.setZero();
+    });
+    nn::TrainingMetadata meta;
+    meta.method = "dagger";
+    const auto file = dir / (residual ? "residual.ckpt" : "plain.ckpt");
+    save_driving_policy(file, network, PolicyRole::student, inputs, meta);
+    std::shared_ptr<Controller> controller = registry.create("dagger", {{"checkpoint", file.string()}});
+    const EpisodeRecord record = run_episode(route, terrain, controller, 3);
+    completion[residual ? 0 : 1] = record.completion;
+    if (residual)
+      EXPECT_EQ(record.outcome, Outcome::success) << outcome_name(record.outcome) << " " << record.detail;
+    else
+      EXPECT_NE(record.outcome, Outcome::success);
+  }
+  std::printf("[residual student] completion with the pid base %.2f, without %.2f\n", completion[0], completion[1]);
+  EXPECT_LT(completion[1], 0.2);
+}
+
+// The student-sensor ablation (student_sensor height_patch): no image, the world's height patch in
+// the student vector (scaled as the teacher's), an observer that asks for the patch and no depth
+// render, and the setting round-trips through the checkpoint's JSON.
+TEST(StudentSensor, HeightPatchStudentHasNoImageAndReadsTheTerrain) {
+  DrivingObservationConfig inputs;
+  inputs.sparse_source = SparseSource::reference;
+  inputs.student_sensor = StudentSensor::height_patch;
+  const ObservationLayout layout = student_layout(inputs);
+  EXPECT_FALSE(layout.has_image());
+  EXPECT_EQ(layout.vector_size, 8 + 2 * inputs.sparse_points + inputs.height_patch_size * inputs.height_patch_size);
+  const DrivingObservationConfig back = driving_observation_config_from_json(
+      JsonField(to_json(inputs), "inputs", ""));
+  EXPECT_EQ(back.student_sensor, StudentSensor::height_patch);
+
+  DrivingObserver observer(inputs, /*teacher=*/false, /*student=*/true);
+  EXPECT_TRUE(observer.spec().height_patch);
+  EXPECT_FALSE(observer.spec().depth);
+  auto terrain = std::make_shared<const Terrain>(offroad::testing::flat(120.0));
+  const Route route = straight_route(30.0);
+  World world(route, terrain);
+  world.reset(1);
+  EpisodeContext context;
+  context.route = &world.route();
+  context.terrain = &world.terrain();
+  context.vehicle = world.vehicle_info();
+  context.control_dt = 0.1;
+  observer.reset(context);
+  const Observation obs = world.observe(observer.spec());
+  const auto assembled = observer.assemble(obs);
+  ASSERT_EQ(static_cast<int>(assembled.student.size()), layout.vector_size);
+  EXPECT_TRUE(assembled.image.empty());
+  const int patch = inputs.height_patch_size * inputs.height_patch_size;
+  for (int k = 0; k < patch; ++k)
+    EXPECT_FLOAT_EQ(assembled.student[layout.vector_size - patch + k],
+                    std::clamp(obs.height_patch.heights[k] / 2.0f, -5.0f, 5.0f));
 }
 
 }  // namespace

@@ -1,0 +1,148 @@
+// What `offroad table --retrain` trains and in which order, and how a failed training is reported;
+// the learned rows' seeds in baselines/rows.json and their validation.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <functional>
+#include <fstream>
+#include <sstream>
+
+#include "../temp_dir.h"
+#include "harness/table.h"
+#include "harness/table_training.h"
+#include "offroad/error.h"
+
+namespace offroad {
+namespace {
+
+namespace fs = std::filesystem;
+
+void touch(const fs::path& file) {
+  fs::create_directories(file.parent_path());
+  std::ofstream(file) << "x";
+}
+
+std::vector<std::string> names(const std::vector<TrainingJob>& jobs) {
+  std::vector<std::string> out;
+  for (const auto& j : jobs) out.push_back(j.method + "/" + std::to_string(j.seed));
+  return out;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(TableTraining, PlansTheTeacherFirstAndOnlyWhatIsMissing) {
+  const fs::path baselines = test::temp_dir("table_training/plan");
+  const auto rows = select_rows(load_table_rows(), "ppo,tadpo,rlmppi-d+pid,mppi-d+pid");
+  EXPECT_EQ(names(plan_table_training(rows, baselines, Retrain::none)), std::vector<std::string>{});
+  const auto all = plan_table_training(rows, baselines, Retrain::missing);
+  // rlmppi-d+pid reads the teacher's checkpoint; tadpo learns from it; ppo does not
+  ASSERT_EQ(names(all), (std::vector<std::string>{"teacher/0", "tadpo/0", "ppo/0"}));
+  EXPECT_EQ(all[0].out, baselines / "teacher" / "seed0");
+  EXPECT_TRUE(all[0].teacher.empty());
+  EXPECT_EQ(all[1].teacher, baselines / "teacher" / "seed0" / "policy.ckpt");
+  EXPECT_TRUE(all[2].teacher.empty());
+
+  // a checkpoint without its run.json is an interrupted training: still missing
+  touch(baselines / "teacher" / "seed0" / "policy.ckpt");
+  EXPECT_EQ(names(plan_table_training(rows, baselines, Retrain::missing)).front(), "teacher/0");
+  touch(baselines / "teacher" / "seed0" / "run.json");
+  EXPECT_EQ(names(plan_table_training(rows, baselines, Retrain::missing)), (std::vector<std::string>{"tadpo/0", "ppo/0"}));
+  EXPECT_EQ(names(plan_table_training(rows, baselines, Retrain::all)).size(), 3u);
+
+  // every seed of a learned row, and the teacher a student needs even when its row is not selected
+  const fs::path file = baselines / "rows.json";
+  std::ofstream(file) << R"({"rows": [{"name": "d3", "controller": "dagger", "method": "dagger", "seeds": [2, 0, 1]}]})";
+  const auto seeds = plan_table_training(load_table_rows(file), baselines / "empty", Retrain::missing);
+  EXPECT_EQ(names(seeds), (std::vector<std::string>{"teacher/0", "dagger/0", "dagger/1", "dagger/2"}));
+
+  // an ablation: the same method in its own folder with its own train options
+  std::ofstream(file) << R"({"rows": [
+      {"name": "t", "controller": "tadpo", "method": "tadpo"},
+      {"name": "t-res", "controller": "tadpo", "method": "tadpo", "folder": "tadpo-res", "train": {"student_base": "pid"}}]})";
+  const auto ablation = plan_table_training(load_table_rows(file), baselines / "empty", Retrain::missing);
+  ASSERT_EQ(names(ablation), (std::vector<std::string>{"teacher/0", "tadpo/0", "tadpo/0"}));
+  EXPECT_EQ(ablation[1].out, baselines / "empty" / "tadpo" / "seed0");
+  EXPECT_EQ(ablation[1].student_base, "");
+  EXPECT_EQ(ablation[2].out, baselines / "empty" / "tadpo-res" / "seed0");
+  EXPECT_EQ(ablation[2].student_base, "pid");
+  EXPECT_EQ(table_row_runs(load_table_rows(file)[1], "/b")[0].config["checkpoint"], "/b/tadpo-res/seed0/policy.ckpt");
+  // two rows that would train one folder differently
+  std::ofstream(file) << R"({"rows": [
+      {"name": "a", "controller": "tadpo", "method": "tadpo"},
+      {"name": "b", "controller": "tadpo", "method": "tadpo", "train": {"student_base": "pid"}}]})";
+  const std::string clash = error_of([&] { plan_table_training(load_table_rows(file), baselines, Retrain::missing); });
+  EXPECT_NE(clash.find("share the checkpoint folder \"tadpo\""), std::string::npos) << clash;
+}
+
+TEST(TableTraining, RowsFileValidatesMethodsAndSeeds) {
+  const fs::path dir = test::temp_dir("table_training/rows");
+  const auto load = [&](const std::string& text) {
+    std::ofstream(dir / "rows.json") << text;
+    return error_of([&] { load_table_rows(dir / "rows.json"); });
+  };
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "pid", "seeds": [0]}]})").find("seeds without a method"),
+            std::string::npos);
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "seeds": [0, 0]}]})").find("listed twice"),
+            std::string::npos);
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "seeds": []}]})").find("at least one"),
+            std::string::npos);
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "folder": "../x"}]})").find("folder"),
+            std::string::npos);
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "train": {"student_base": "mlp"}}]})")
+                .find("student_base"),
+            std::string::npos);
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "train": {"lr": 1}}]})").find("lr"),
+            std::string::npos);
+  const std::string sets =
+      load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "config": {"checkpoint": "x"}}]})");
+  EXPECT_NE(sets.find("rows.json"), std::string::npos) << sets;
+  EXPECT_NE(sets.find("\"checkpoint\""), std::string::npos) << sets;
+  std::ofstream(dir / "rows.json") << R"({"rows": [{"name": "mine", "controller": "ppo", "method": "nosuch"}]})";
+  const std::string unknown = error_of([&] { plan_table_training(load_table_rows(dir / "rows.json"), dir, Retrain::missing); });
+  EXPECT_NE(unknown.find("row \"mine\": method \"nosuch\""), std::string::npos) << unknown;
+
+  // a learned row's runs: one per seed, each reading its own checkpoint
+  const auto row = select_rows(load_table_rows(), "tadpo").front();
+  const auto runs = table_row_runs(row, "/b");
+  ASSERT_EQ(runs.size(), row.seeds.size());
+  EXPECT_EQ(runs[0].folder, "seed" + std::to_string(row.seeds[0]));
+  EXPECT_EQ(runs[0].config["checkpoint"], "/b/tadpo/seed" + std::to_string(row.seeds[0]) + "/policy.ckpt");
+  const auto planner = table_row_runs(select_rows(load_table_rows(), "mppi-d+pid").front(), "/b");
+  ASSERT_EQ(planner.size(), 1u);
+  EXPECT_EQ(planner[0].folder, "");
+  EXPECT_FALSE(planner[0].seed.has_value());
+  const auto prior = table_row_runs(select_rows(load_table_rows(), "rlmppi-d+pid").front(), "/b");
+  EXPECT_EQ(prior[0].config["prior_checkpoint"], "/b/teacher/seed0/policy.ckpt");
+}
+
+// A failed training is reported and the others still run; a student whose teacher failed is not
+// started (its error says why).
+TEST(TableTraining, AFailedRunIsReportedAndTheRestStillRun) {
+  const fs::path dir = test::temp_dir("table_training/fail");
+  touch(dir / "file");
+  const fs::path teacher_out = dir / "file" / "teacher" / "seed0";  // under a regular file: cannot be created
+  const std::vector<TrainingJob> jobs = {
+      {"teacher", 0, teacher_out, {}},
+      {"tadpo", 0, dir / "tadpo" / "seed0", teacher_out / "policy.ckpt"},
+      {"bc", 0, dir / "bc" / "seed0", dir / "nonexistent" / "policy.ckpt"},
+  };
+  std::ostringstream log;
+  const TableTrainingResult r = run_table_training(jobs, "quick", log);
+  EXPECT_EQ(r.trained, 0);
+  ASSERT_EQ(r.failures.size(), 3u) << log.str();
+  EXPECT_EQ(r.failures[0].rfind("teacher seed 0: ", 0), 0u) << r.failures[0];
+  EXPECT_NE(r.failures[1].find("not started, its teacher"), std::string::npos) << r.failures[1];
+  EXPECT_NE(r.failures[2].find((dir / "nonexistent" / "policy.ckpt").string()), std::string::npos) << r.failures[2];
+  EXPECT_NE(log.str().find("[train 3/3] FAILED: bc seed 0"), std::string::npos) << log.str();
+  EXPECT_NE(error_of([&] { run_table_training(jobs, "huge", log); }).find("huge"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace offroad
