@@ -39,7 +39,14 @@ std::string error_of(const std::function<void()>& f) {
 
 TEST(TableTraining, PlansTheTeacherFirstAndOnlyWhatIsMissing) {
   const fs::path baselines = test::temp_dir("table_training/plan");
-  const auto rows = select_rows(load_table_rows(), "ppo,tadpo,rlmppi-d+pid,mppi-d+pid");
+  // rows of the bundled kinds, one seed each (the bundled rows' seed lists change as seeds are trained)
+  std::ofstream(baselines / "kinds.json") << R"({"rows": [
+      {"name": "ppo", "controller": "ppo", "method": "ppo"},
+      {"name": "tadpo", "controller": "tadpo", "method": "tadpo"},
+      {"name": "rl", "controller": "rlmppi-d+pid", "config": {"prior": "teacher"}, "method": "teacher",
+       "checkpoint_key": "prior_checkpoint"},
+      {"name": "planner", "controller": "mppi-d+pid"}]})";
+  const auto rows = load_table_rows(baselines / "kinds.json");
   EXPECT_EQ(names(plan_table_training(rows, baselines, Retrain::none)), std::vector<std::string>{});
   const auto all = plan_table_training(rows, baselines, Retrain::missing);
   // rlmppi-d+pid reads the teacher's checkpoint; tadpo learns from it; ppo does not
@@ -128,10 +135,17 @@ TEST(TableTraining, AFailedRunIsReportedAndTheRestStillRun) {
   const fs::path dir = test::temp_dir("table_training/fail");
   touch(dir / "file");
   const fs::path teacher_out = dir / "file" / "teacher" / "seed0";  // under a regular file: cannot be created
+  const auto job = [](std::string method, fs::path out, fs::path teacher) {
+    TrainingJob j;
+    j.method = std::move(method);
+    j.out = std::move(out);
+    j.teacher = std::move(teacher);
+    return j;
+  };
   const std::vector<TrainingJob> jobs = {
-      {"teacher", 0, teacher_out, {}},
-      {"tadpo", 0, dir / "tadpo" / "seed0", teacher_out / "policy.ckpt"},
-      {"bc", 0, dir / "bc" / "seed0", dir / "nonexistent" / "policy.ckpt"},
+      job("teacher", teacher_out, {}),
+      job("tadpo", dir / "tadpo" / "seed0", teacher_out / "policy.ckpt"),
+      job("bc", dir / "bc" / "seed0", dir / "nonexistent" / "policy.ckpt"),
   };
   std::ostringstream log;
   const TableTrainingResult r = run_table_training(jobs, "quick", log);
