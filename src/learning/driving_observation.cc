@@ -194,12 +194,17 @@ void DrivingObserver::reset(const EpisodeContext& context) {
   if (dense_planner_) dense_planner_->reset(grid_for(*dense_planner_), vehicle_, derive_seed(context.seed, {1}));
   if (sparse_planner_) sparse_planner_->reset(grid_for(*sparse_planner_), vehicle_, derive_seed(context.seed, {2}));
   have_dense_ = have_sparse_ = false;
-  if (teacher_ && config_.teacher_base == TeacherBase::pid) {
+  // a base tracker (teacher_base / student_base pid): default gains, on the reference path until the
+  // first plan
+  const auto start_tracker = [&](PidTracker& tracker) {
     Parameters defaults;
     PidTracker::declare(defaults);
-    tracker_.configure(defaults);
-    tracker_.reset(vehicle_, context.control_dt);
-    tracker_.set_path(reference_.points());
+    tracker.configure(defaults);
+    tracker.reset(vehicle_, context.control_dt);
+    tracker.set_path(reference_.points());
+  };
+  if (teacher_ && config_.teacher_base == TeacherBase::pid) {
+    start_tracker(tracker_);
     tracker_speed_ = -1.0;
   }
   first_frame_ = true;
@@ -207,13 +212,7 @@ void DrivingObserver::reset(const EpisodeContext& context) {
   dense_polyline_ = Polyline();
   dense_progress_ = 0.0;
   sparse_waypoints_.clear();
-  if (student_ && config_.student_base == TeacherBase::pid) {
-    Parameters defaults;
-    PidTracker::declare(defaults);
-    student_tracker_.configure(defaults);
-    student_tracker_.reset(vehicle_, context.control_dt);
-    student_tracker_.set_path(reference_.points());
-  }
+  if (student_ && config_.student_base == TeacherBase::pid) start_tracker(student_tracker_);
   if (student_ && config_.sparse_source == SparseSource::reference) {
     // fixed for the episode: every sparse_spacing_m of arc length, ending at the goal
     for (double s = config_.sparse_spacing_m; s < reference_.length(); s += config_.sparse_spacing_m)
