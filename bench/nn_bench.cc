@@ -1,6 +1,7 @@
 // Speed of the learned student policy: one action from a 2 x 64 x 64 depth stack plus
 // proprioception (the "ti" column of the TADPO row), and one training step on a minibatch of 256.
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 
 #include <Eigen/Core>
 
@@ -71,8 +72,16 @@ void BM_StudentRolloutStep(benchmark::State& state) {
 }
 BENCHMARK(BM_StudentRolloutStep)->Unit(benchmark::kMicrosecond);
 
+long minor_faults() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_minflt;
+}
+
 // One PPO-style update on a minibatch of 256: forward with tapes through encoder and both heads,
-// backward of a surrogate-shaped loss, global-norm clip, Adam step.
+// backward of a surrogate-shaped loss, global-norm clip, Adam step. `faults` counts the pages the
+// kernel had to hand out per step (0 once the heap keeps the temporaries: core/allocator.h; run
+// with OFFROAD_MALLOC_DEFAULTS=1 for glibc's defaults).
 void BM_StudentTrainingStep(benchmark::State& state) {
   Eigen::setNbThreads(1);
   Student student(1);
@@ -85,7 +94,9 @@ void BM_StudentTrainingStep(benchmark::State& state) {
                                 {"policy", &student.policy},
                                 {"value", &student.value},
                                 {"dist", &student.dist}}));
+  long faults = 0;
   for (auto _ : state) {
+    const long faults_before = minor_faults();
     Tape encoder_tape, policy_tape, value_tape;
     const Matrix x = student.features(image, proprio, &encoder_tape);
     const Matrix mean = student.policy.forward(x, &policy_tape);
@@ -100,12 +111,12 @@ void BM_StudentTrainingStep(benchmark::State& state) {
     clip_grad_norm(adam.parameters(), 0.5);
     adam.step();
     benchmark::ClobberMemory();
+    faults += minor_faults() - faults_before;
   }
   state.SetItemsProcessed(state.iterations() * batch);
+  state.counters["faults"] = benchmark::Counter(double(faults), benchmark::Counter::kAvgIterations);
 }
 BENCHMARK(BM_StudentTrainingStep)->Arg(256)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace offroad::nn
-
-BENCHMARK_MAIN();

@@ -131,5 +131,3 @@ BENCHMARK(BM_Replan_RlMppiD)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace offroad
-
-BENCHMARK_MAIN();

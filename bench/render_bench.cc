@@ -257,5 +257,3 @@ BENCHMARK(BM_ChaseVideo640)->Unit(benchmark::kMillisecond)->MinTime(3.0)->Measur
 
 }  // namespace
 }  // namespace offroad
-
-BENCHMARK_MAIN();

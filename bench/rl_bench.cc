@@ -8,7 +8,7 @@
 // BM_StudentInference / BM_TeacherInference time one action on one core (items_per_second =
 // actions/s).
 //
-// Run as `rl_bench` (it sets LP_NUM_THREADS=0 itself, like the CLI).
+// Run as `rl_bench` (bench_main.cc sets LP_NUM_THREADS=0, like the CLI).
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -160,13 +160,3 @@ BENCHMARK(BM_TeacherInference)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace offroad::learning
-
-int main(int argc, char** argv) {
-  // before the first GL context: llvmpipe rasterises in the calling thread (docs/rendering.md)
-  setenv("LP_NUM_THREADS", "0", 0);
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}

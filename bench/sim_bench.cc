@@ -252,5 +252,3 @@ BENCHMARK(BM_WorldConstruct)->Unit(benchmark::kMillisecond)->Iterations(12);
 
 }  // namespace
 }  // namespace offroad
-
-BENCHMARK_MAIN();

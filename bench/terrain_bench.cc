@@ -36,5 +36,3 @@ BENCHMARK(BM_RandomRoute)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace offroad
-
-BENCHMARK_MAIN();

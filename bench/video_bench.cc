@@ -72,5 +72,3 @@ BENCHMARK(BM_EpisodeVideo_PidOnboard)->Unit(benchmark::kMillisecond)->Iterations
 
 }  // namespace
 }  // namespace offroad
-
-BENCHMARK_MAIN();

@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/commands.h"
+#include "core/allocator.h"
 #include "harness/decision_watchdog.h"
 #include "harness/run_info.h"
 #include "offroad/error.h"
@@ -27,6 +28,7 @@ int leave(int code) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  offroad::tune_allocator();
   offroad::set_command_line(argc, argv);
   offroad::cli::remember_arguments(argc, argv);
   // llvmpipe would otherwise start rendering threads for every context; the harness already runs
