@@ -305,15 +305,18 @@ void draw_series(cv::Mat& image, const Axes& axes, const Series& s, const cv::Sc
 
 cv::Scalar figure_colour(size_t index) {
   // RGB, apart from each other and visible on white and on the terrain tint; the red that is close
-  // to the map's goal comes late
-  static const int palette[][3] = {{31, 119, 180}, {255, 127, 14}, {44, 160, 44},  {148, 103, 189},
+  // to the map's goal comes late. 24 colours: a table of the paper's rows and the ablations (21)
+  // never repeats one.
+  static const int palette[][3] = {{31, 119, 180}, {255, 127, 14}, {44, 160, 44},   {148, 103, 189},
                                    {23, 190, 207}, {227, 119, 194}, {140, 86, 75},  {188, 189, 34},
-                                   {0, 0, 128},    {0, 0, 0},      {0, 128, 128},  {214, 39, 40},
-                                   {128, 0, 0},    {255, 0, 255},  {127, 127, 127}, {100, 100, 255}};
+                                   {0, 0, 128},    {0, 0, 0},      {0, 128, 128},   {214, 39, 40},
+                                   {128, 0, 0},    {255, 0, 255},  {127, 127, 127}, {100, 100, 255},
+                                   {0, 200, 90},   {255, 200, 0},  {120, 60, 0},    {90, 0, 160},
+                                   {255, 120, 120}, {0, 90, 40},   {160, 200, 255}, {200, 0, 120}};
   constexpr size_t n = sizeof palette / sizeof palette[0];
   if (index < n) return cv::Scalar(palette[index][2], palette[index][1], palette[index][0]);
-  // beyond the palette: hues a golden angle apart, never repeating a neighbour
-  cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(std::fmod((index - n) * 137.508, 360.0) / 2, 200, 230)), bgr;
+  // beyond the palette: hues a golden angle apart, never repeating a neighbour (starting off red)
+  cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(std::fmod(40.0 + (index - n) * 137.508, 360.0) / 2, 200, 230)), bgr;
   cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
   const cv::Vec3b c = bgr.at<cv::Vec3b>(0, 0);
   return cv::Scalar(c[0], c[1], c[2]);
@@ -472,7 +475,7 @@ std::vector<MethodCurves> read_learning_curves(const fs::path& baselines_dir) {
 
 cv::Mat render_learning_curves(const std::vector<MethodCurves>& methods, const std::map<std::string, size_t>& colour_of) {
   if (methods.empty()) throw InputError("learning curves: no method to draw");
-  const int width = 1400, height = 600, left = 80, gap = 110, right = 50, top = 110, bottom = 70;
+  const int width = 1400, height = 620, left = 80, gap = 110, right = 50, top = 130, bottom = 70;
   const int plot_w = (width - left - gap - right) / 2, plot_h = height - top - bottom;
   cv::Mat image(height, width, CV_8UC3, kWhite);
 
@@ -519,7 +522,7 @@ cv::Mat render_learning_curves(const std::vector<MethodCurves>& methods, const s
         m.method + " (" + std::to_string(m.seeds.size()) + (several ? " seeds, thick: mean)" : " seed)");
     legend.push_back({text, [colour](cv::Mat& img, cv::Point p) { cv::line(img, p + cv::Point(0, 7), p + cv::Point(24, 7), colour, 3, cv::LINE_AA); }});
   }
-  put_text(image, "Learning curves of the learned methods (baselines/<method>/seed<S>/training.csv)", {left, 32}, 0.7);
+  put_text(image, "Learning curves of the learned methods (baselines/<folder>/seed<S>/training.csv)", {left, 32}, 0.7);
   flow_legend(&image, legend, {left, 48}, width - left - right);
   return image;
 }

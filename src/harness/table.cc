@@ -263,13 +263,16 @@ std::filesystem::path row_run_dir(const std::filesystem::path& table_dir, const 
 }
 
 // routes_<suite>.png for each suite (records[suite][row]) and learning_curves.png into out_dir;
-// returns ", <file>" for each file written. A learned method (baselines/<controller>/) is drawn in
-// the colour of the first row that runs it. The table's own files are already written, so a figure
-// that cannot be drawn is a warning, never the table's failure.
+// returns ", <file>" for each file written. curve_keys[row]: the baselines/ folder a learned row
+// evaluates (its controller for the others); a folder's learning curves take the colour of the row
+// named like it (tadpo, dagger-res), else of the first row that reads it (the teacher's folder is
+// also RL+MPPI's prior). The table's own files are already written, so a figure that cannot be
+// drawn is a warning, never the table's failure.
 std::string write_table_figures(const std::filesystem::path& out_dir, const std::filesystem::path& baselines,
                                 const std::vector<std::string>& suites,
                                 int routes, const std::vector<std::string>& labels,
-                                const std::vector<std::string>& controllers,
+                                const std::vector<std::string>& row_names,
+                                const std::vector<std::string>& curve_keys,
                                 const std::vector<std::vector<std::vector<EpisodeRecord>>>& records) {
   std::string written;
   // draw() returns false when there is nothing to draw
@@ -294,7 +297,9 @@ std::string write_table_figures(const std::filesystem::path& out_dir, const std:
   attempt(file, [&] {
     if (read_learning_curves(baselines).empty()) return false;  // no learned method (not an error)
     std::map<std::string, size_t> colour_of;
-    for (size_t i = 0; i < controllers.size(); ++i) colour_of.emplace(controllers[i], i);
+    for (size_t i = 0; i < curve_keys.size(); ++i)
+      if (row_names[i] == curve_keys[i]) colour_of.emplace(curve_keys[i], i);
+    for (size_t i = 0; i < curve_keys.size(); ++i) colour_of.emplace(curve_keys[i], i);
     write_learning_curves(baselines, file, colour_of);
     return true;
   });
@@ -494,10 +499,13 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
   result.files_written = base.string() + ".{md,json,csv}";
   // a shard's records are a slice of every route's; its merge draws the whole table
   if (group.rank == 0 && (group.size > 1 || config.shard.whole())) {
-    std::vector<std::string> labels, controllers;
-    for (const auto& row : rows) labels.push_back(row.label), controllers.push_back(row.controller);
+    std::vector<std::string> labels, names, curve_keys;
+    for (const auto& row : rows) {
+      labels.push_back(row.label), names.push_back(row.name);
+      curve_keys.push_back(row.method.empty() ? row.controller : table_row_folder(row));
+    }
     result.files_written +=
-        write_table_figures(config.out_dir, baselines, config.suites, config.routes, labels, controllers, records);
+        write_table_figures(config.out_dir, baselines, config.suites, config.routes, labels, names, curve_keys, records);
   }
   return result;
 }
@@ -539,10 +547,11 @@ TableResult merge_tables(const std::filesystem::path& out, const std::vector<std
   nlohmann::json json_rows = nlohmann::json::array();
   std::vector<std::vector<std::vector<EpisodeRecord>>> records(suites.size(),
                                                                std::vector<std::vector<EpisodeRecord>>(table_rows.size()));
-  std::vector<std::string> labels, controllers;
+  std::vector<std::string> labels, names, curve_keys;
   for (size_t i = 0; i < table_rows.size(); ++i) {
     labels.push_back(table_rows.at(i).string_or("label", table_rows.at(i)["name"].string()));
-    controllers.push_back(table_rows.at(i)["controller"].string());
+    names.push_back(table_rows.at(i)["name"].string());
+    curve_keys.push_back(table_rows.at(i).string_or("folder", table_rows.at(i)["controller"].string()));
     nlohmann::json jr = table_rows.at(i).raw();
     const std::string row = table_rows.at(i)["name"].string();
     jr.erase("error");
@@ -610,8 +619,8 @@ TableResult merge_tables(const std::filesystem::path& out, const std::vector<std
   result.markdown = write_table_files(result.json, base);
   result.files_written = base.string() + ".{md,json,csv}";
   result.files_written += write_table_figures(out, baselines, identity["suites"].get<std::vector<std::string>>(),
-                                              static_cast<int>(fields["routes"].integer(-1)), labels, controllers,
-                                              records);
+                                              static_cast<int>(fields["routes"].integer(-1)), labels, names,
+                                              curve_keys, records);
   return result;
 }
 

@@ -102,8 +102,8 @@ TEST(RouteMaps, EachRowsPathIsDrawnInItsColourOnItsRoutesPanel) {
   EXPECT_THROW(render_route_maps(suite, {"only one label"}, records), InputError);
 }
 
-TEST(FigureColours, SixteenRowsGetSixteenDistinctColours) {
-  for (size_t i = 0; i < 16; ++i)
+TEST(FigureColours, TwentyFourRowsGetTwentyFourDistinctColours) {
+  for (size_t i = 0; i < 24; ++i)  // the bundled table has 21 rows
     for (size_t j = 0; j < i; ++j) {
       const cv::Scalar a = figure_colour(i), b = figure_colour(j);
       EXPECT_GT(std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]), 60) << i << " vs " << j;
