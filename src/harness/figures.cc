@@ -475,8 +475,25 @@ std::vector<MethodCurves> read_learning_curves(const fs::path& baselines_dir) {
 
 cv::Mat render_learning_curves(const std::vector<MethodCurves>& methods, const std::map<std::string, size_t>& colour_of) {
   if (methods.empty()) throw InputError("learning curves: no method to draw");
-  const int width = 1400, height = 620, left = 80, gap = 110, right = 50, top = 130, bottom = 70;
-  const int plot_w = (width - left - gap - right) / 2, plot_h = height - top - bottom;
+  const int width = 1400, left = 80, gap = 110, right = 50, bottom = 70, plot_h = 420;
+  const int plot_w = (width - left - gap - right) / 2;
+
+  // one colour and legend entry per method; the panels start below the legend, however many lines
+  size_t next_colour = 0;
+  for (const auto& [method, index] : colour_of) next_colour = std::max(next_colour, index + 1);
+  std::vector<cv::Scalar> colours;
+  std::vector<LegendEntry> legend;
+  for (const auto& m : methods) {
+    const auto known = colour_of.find(m.method);
+    const cv::Scalar colour = figure_colour(known != colour_of.end() ? known->second : next_colour++);
+    colours.push_back(colour);
+    const std::string text =
+        m.method + " (" + std::to_string(m.seeds.size()) + (m.seeds.size() > 1 ? " seeds, thick: mean)" : " seed)");
+    legend.push_back({text, [colour](cv::Mat& img, cv::Point p) { cv::line(img, p + cv::Point(0, 7), p + cv::Point(24, 7), colour, 3, cv::LINE_AA); }});
+  }
+  const int legend_top = 48;
+  const int top = legend_top + flow_legend(nullptr, legend, {left, legend_top}, width - left - right) + 40;
+  const int height = top + plot_h + bottom;
   cv::Mat image(height, width, CV_8UC3, kWhite);
 
   double x_max = 0, r_lo = std::numeric_limits<double>::infinity(), r_hi = -r_lo;
@@ -501,12 +518,9 @@ cv::Mat render_learning_curves(const std::vector<MethodCurves>& methods, const s
   draw_axes(image, returns, "Episodic return (mean of the last finished episodes)", "environment steps");
   draw_axes(image, success, "Success rate", "environment steps");
 
-  size_t next_colour = 0;
-  for (const auto& [method, index] : colour_of) next_colour = std::max(next_colour, index + 1);
-  std::vector<LegendEntry> legend;
-  for (const auto& m : methods) {
-    const auto known = colour_of.find(m.method);
-    const cv::Scalar colour = figure_colour(known != colour_of.end() ? known->second : next_colour++);
+  for (size_t i = 0; i < methods.size(); ++i) {
+    const MethodCurves& m = methods[i];
+    const cv::Scalar colour = colours[i];
     const bool several = m.seeds.size() > 1;
     for (const Axes* axes : {&returns, &success}) {
       std::vector<Series> seeds;
@@ -518,12 +532,9 @@ cv::Mat render_learning_curves(const std::vector<MethodCurves>& methods, const s
         draw_series(image, *axes, seed_mean(pointers), colour, 3);
       }
     }
-    const std::string text =
-        m.method + " (" + std::to_string(m.seeds.size()) + (several ? " seeds, thick: mean)" : " seed)");
-    legend.push_back({text, [colour](cv::Mat& img, cv::Point p) { cv::line(img, p + cv::Point(0, 7), p + cv::Point(24, 7), colour, 3, cv::LINE_AA); }});
   }
   put_text(image, "Learning curves of the learned methods (baselines/<folder>/seed<S>/training.csv)", {left, 32}, 0.7);
-  flow_legend(&image, legend, {left, 48}, width - left - right);
+  flow_legend(&image, legend, {left, legend_top}, width - left - right);
   return image;
 }
 
