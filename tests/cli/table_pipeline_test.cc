@@ -3,6 +3,7 @@
 // row with two seeds, its missing seed trained by --retrain and its cells aggregated across seeds.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -73,14 +74,21 @@ TEST(TablePipeline, QuickProfileTrainsEveryLearnedRowThenTablesEveryRow) {
   EXPECT_TRUE(fs::exists(out / "routes_hybrid.png"));
 
   // a second seed of one method: --retrain trains just that (the teacher is there), and the row's
-  // cells pool both seeds' episodes, with each seed's mean and their mean and std
+  // cells pool both seeds' episodes, with each seed's mean and their mean and std. The new seed is
+  // one the bundled rows do not list (so the first run did not train it).
+  int extra = 0;
+  for (const auto& row : rows)
+    if (row.contains("folder") && row["folder"] == "dagger")
+      for (const auto& seed : row["seeds"]) extra = std::max(extra, seed.get<int>() + 1);
+  ASSERT_GT(extra, 0) << "no dagger row in the bundled rows";
+  const std::string extra_seed = "seed" + std::to_string(extra);
   const fs::path two = temp_dir("table_pipeline/two_seeds");
   std::ofstream(two / "rows.json") << R"({"rows": [{"name": "dagger2", "label": "DAgger x2", "controller": "dagger",
-                                         "method": "dagger", "seeds": [0, 1]}]})";
+                                         "method": "dagger", "seeds": [0, )" << extra << "]}]}";
   const auto r2 = run("table --rows-file " + (two / "rows.json").string() + " --rows dagger2 --routes 2 --retrain " +
                       "--profile quick --baselines " + (out / "baselines").string() + " --out " + (two / "out").string());
   ASSERT_EQ(r2.code, 0) << r2.output;
-  EXPECT_NE(r2.output.find("[train 1/1] dagger seed 1"), std::string::npos) << r2.output;
+  EXPECT_NE(r2.output.find("[train 1/1] dagger seed " + std::to_string(extra)), std::string::npos) << r2.output;
   EXPECT_EQ(r2.output.find("teacher seed 0 (profile"), std::string::npos) << r2.output;
   const nlohmann::json t2 = read_json(two / "out" / "table_custom.json");
   const auto& cell = t2["rows"][0]["categories"]["slopes"];
@@ -91,7 +99,7 @@ TEST(TablePipeline, QuickProfileTrainsEveryLearnedRowThenTablesEveryRow) {
   EXPECT_DOUBLE_EQ(sr["mean"].get<double>(), (a + b) / 2);
   EXPECT_NEAR(sr["std"].get<double>(), std::abs(a - b) / std::sqrt(2.0), 1e-12);
   EXPECT_DOUBLE_EQ(cell["success_rate"]["mean"].get<double>(), (a + b) / 2);
-  for (const char* seed : {"seed0", "seed1"})
+  for (const std::string& seed : {std::string("seed0"), extra_seed})
     EXPECT_TRUE(fs::exists(two / "out" / "runs" / "dagger2" / seed / "slopes" / "episodes.jsonl")) << seed;
   std::ifstream md(two / "out" / "table_custom.md");
   std::stringstream text;
