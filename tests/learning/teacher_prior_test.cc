@@ -52,6 +52,26 @@ Route straight_route(double length) {
   return route;
 }
 
+// Sets the actor's weights to zero: its mean output is then the base action (or 0 without a base).
+void zero_actor(ActorCritic& network) {
+  network.visit_parameters("", [](const std::string& name, nn::Parameter& p) {
+    if (name.find("actor") != std::string::npos) p.value.setZero();
+  });
+}
+
+// Saves `network` as a `method` checkpoint at `file` and drives one episode of `route` with the
+// registry's `method` controller loading it.
+EpisodeRecord drive_checkpoint(const ActorCritic& network, PolicyRole role, const DrivingObservationConfig& inputs,
+                               const std::string& method, const std::filesystem::path& file, const Route& route,
+                               const std::shared_ptr<const Terrain>& terrain, uint64_t seed) {
+  nn::TrainingMetadata meta;
+  meta.method = method;
+  save_driving_policy(file, network, role, inputs, meta);
+  ControllerRegistry registry;
+  register_learning_controllers(registry);
+  return run_episode(route, terrain, registry.create(method, {{"checkpoint", file.string()}}), seed);
+}
+
 TEST(TeacherPrior, ObservationOfAModelStateMatchesTheWorldsOnASlope) {
   // 12% up along x, 8% up along y: both pitch and roll under a yawed vehicle
   auto terrain = std::make_shared<const Terrain>(
@@ -156,8 +176,6 @@ TEST(ResidualTeacher, ZeroNetworkOnThePidBaseDrivesToTheGoal) {
   const auto dir = scratch("residual");
   auto terrain = std::make_shared<const Terrain>(offroad::testing::flat(120.0));
   const Route route = straight_route(30.0);
-  ControllerRegistry registry;
-  register_learning_controllers(registry);
   double completion[2] = {0, 0};
   for (const bool residual : {true, false}) {
     DrivingObservationConfig inputs;
@@ -178,19 +196,13 @@ TEST(ResidualTeacher, ZeroNetworkOnThePidBaseDrivesToTheGoal) {
       EXPECT_TRUE(x.bottomRows(2).isApprox(raw.bottomRows(2)));
       EXPECT_GT((x.topRows(8) - raw.topRows(8)).cwiseAbs().maxCoeff(), 0.5f);
     }
-    network.visit_parameters("", [](const std::string& name, nn::Parameter& p) {
-      if (name.find("actor") != std::string::npos) p.value.setZero();
-    });
+    zero_actor(network);
     const nn::Matrix mean = network.forward(x, nn::Matrix(), nullptr, false).mean;
     if (residual) EXPECT_TRUE(mean.isApprox(x.bottomRows(2)));
     else EXPECT_NEAR(mean.cwiseAbs().maxCoeff(), 0.0f, 1e-6f);
 
-    nn::TrainingMetadata meta;
-    meta.method = "teacher";
-    const auto file = dir / (residual ? "residual.ckpt" : "plain.ckpt");
-    save_driving_policy(file, network, PolicyRole::teacher, inputs, meta);
-    std::shared_ptr<Controller> controller = registry.create("teacher", {{"checkpoint", file.string()}});
-    const EpisodeRecord record = run_episode(route, terrain, controller, 2);
+    const EpisodeRecord record = drive_checkpoint(network, PolicyRole::teacher, inputs, "teacher",
+                                                  dir / (residual ? "residual.ckpt" : "plain.ckpt"), route, terrain, 2);
     completion[residual ? 0 : 1] = record.completion;
     if (residual)
       EXPECT_EQ(record.outcome, Outcome::success) << outcome_name(record.outcome) << " " << record.detail;
@@ -208,8 +220,6 @@ TEST(ResidualStudent, ZeroNetworkOnThePidBaseDrivesToTheGoal) {
   const auto dir = scratch("residual_student");
   auto terrain = std::make_shared<const Terrain>(offroad::testing::flat(120.0));
   const Route route = straight_route(30.0);
-  ControllerRegistry registry;
-  register_learning_controllers(registry);
   double completion[2] = {0, 0};
   for (const bool residual : {true, false}) {
     DrivingObservationConfig inputs;
@@ -225,16 +235,12 @@ TEST(ResidualStudent, ZeroNetworkOnThePidBaseDrivesToTheGoal) {
     nn::Matrix raw = nn::Matrix::Random(student_vector_size(inputs), 16) * 3.0f;
     raw.array() += 2.0f;
     network.update_normalizer(raw);
-    if (residual) EXPECT_TRUE(network.normalize(raw).bottomRows(2).isApprox(raw.bottomRows(2)));
-    network.visit_parameters("", [](const std::string& name, nn::Parameter& p) {
-      if (name.find("actor") != std::string::npos) p.value.setZero();
-    });
-    nn::TrainingMetadata meta;
-    meta.method = "dagger";
-    const auto file = dir / (residual ? "residual.ckpt" : "plain.ckpt");
-    save_driving_policy(file, network, PolicyRole::student, inputs, meta);
-    std::shared_ptr<Controller> controller = registry.create("dagger", {{"checkpoint", file.string()}});
-    const EpisodeRecord record = run_episode(route, terrain, controller, 3);
+    if (residual) {
+      EXPECT_TRUE(network.normalize(raw).bottomRows(2).isApprox(raw.bottomRows(2)));
+    }
+    zero_actor(network);
+    const EpisodeRecord record = drive_checkpoint(network, PolicyRole::student, inputs, "dagger",
+                                                  dir / (residual ? "residual.ckpt" : "plain.ckpt"), route, terrain, 3);
     completion[residual ? 0 : 1] = record.completion;
     if (residual)
       EXPECT_EQ(record.outcome, Outcome::success) << outcome_name(record.outcome) << " " << record.detail;
