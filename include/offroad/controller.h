@@ -51,7 +51,10 @@ class Controller {
   virtual std::string name() const = 0;
   /// What the harness must compute for act(). Asked once after reset().
   virtual ObservationSpec observation_spec() const = 0;
-  /// Starts an episode. The context's pointers stay valid until the next reset().
+  /// Starts an episode. The context's pointers stay valid until the next reset(). Throw InputError
+  /// (offroad/error.h) when the controller cannot run at all, e.g. a missing model file: the harness
+  /// resets one controller before the first episode and stops the run with that message (exit 2).
+  /// Any other exception is a fault of the episode, recorded as its controller_error.
   virtual void reset(const EpisodeContext& context) = 0;
   /// Chooses the next action. Must return finite values in [-1, 1] (the harness checks).
   virtual Action act(const Observation& observation) = 0;

@@ -5,10 +5,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <memory>
 
 #include "core/json_reader.h"
 #include "core/paths.h"
+#include "core/run_folder.h"
 #include "harness/evaluation.h"
 #include "harness/plugins.h"
 #include "harness/run_files.h"
@@ -60,6 +62,28 @@ void report_interrupted(int done, int expected, const fs::path& folder) {
                  folder.string().c_str(), command.c_str());
   }
   g_exit_code = kInterruptedExitCode;
+}
+
+/// One line on stderr when episodes ended in a fault of the controller or the harness (each is
+/// contained in its episode): how many of each outcome, and the first one's message.
+void report_controller_faults(const std::vector<EpisodeRecord>& records) {
+  std::map<std::string, int> counts;
+  const EpisodeRecord* first = nullptr;
+  for (const auto& r : records) {
+    if (!is_fault_outcome(r.outcome)) continue;
+    ++counts[outcome_name(r.outcome)];
+    if (!first) first = &r;
+  }
+  if (!first) return;
+  int total = 0;
+  std::string kinds;
+  for (const auto& [name, n] : counts) {
+    total += n;
+    kinds += (kinds.empty() ? "" : ", ") + name + " " + std::to_string(n);
+  }
+  std::fprintf(stderr, "offroad: %d of %zu episodes ended in a fault (%s); first: %s seed %llu: %s\n", total,
+               records.size(), kinds.c_str(), first->route.c_str(), static_cast<unsigned long long>(first->seed),
+               first->detail.c_str());
 }
 
 /// --resume DIR continues the run in DIR; --out, if given too, must name the same folder.
@@ -157,6 +181,7 @@ void add_eval(CLI::App& app) {
       ->check(CLI::Range(0.0, 1e6))
       ->capture_default_str();
   cmd->add_option("--out", *out, "output folder for run.json, episodes.jsonl and summary.json");
+  cmd->add_flag("--overwrite", cfg->overwrite, "replace the run the --out folder holds (without it, such a folder is refused)");
   auto resume = std::make_shared<std::string>();
   auto shard = std::make_shared<std::string>();
   cmd->add_option("--resume", *resume,
@@ -198,6 +223,7 @@ void add_eval(CLI::App& app) {
     std::printf("outcomes:");
     for (const auto& [k, v] : result.metrics.outcomes) std::printf(" %s=%d", k.c_str(), v);
     std::printf("\n");
+    report_controller_faults(result.records);
     if (!cfg->out_dir.empty())
       std::printf("wrote %s/episodes.jsonl and %s/summary.json\n", cfg->out_dir.c_str(), cfg->out_dir.c_str());
     if (!videos->empty()) {
@@ -222,6 +248,7 @@ void add_table(CLI::App& app) {
       ->check(CLI::Range(0.0, 1e6))
       ->capture_default_str();
   cmd->add_option("--out", cfg->out_dir, "output folder (default results/)");
+  cmd->add_flag("--overwrite", cfg->overwrite, "replace the table the --out folder holds (without it, such a folder is refused)");
   cmd->add_option("--name", cfg->name, "base name of the table files (default: table, or the row set, e.g. model_based)");
   auto resume = std::make_shared<std::string>();
   auto shard = std::make_shared<std::string>();
@@ -293,8 +320,14 @@ void add_merge(CLI::App& app) {
   auto dirs = std::make_shared<std::vector<std::string>>();
   cmd->add_option("OUT", *out, "output folder of the merged run")->required();
   cmd->add_option("DIR", *dirs, "the shards' output folders (an eval's --out, or a table's --out)")->required();
+  auto overwrite = std::make_shared<bool>(false);
+  cmd->add_flag("--overwrite", *overwrite, "replace the run OUT holds (without it, such a folder is refused)");
   cmd->callback([=] {
     std::vector<fs::path> folders(dirs->begin(), dirs->end());
+    for (const auto& dir : folders)
+      if (fs::path(*out).lexically_normal() == dir.lexically_normal())
+        throw InputError("merge: OUT " + *out + " is also one of the shards' folders; merge into a new folder");
+    if (!*overwrite) refuse_to_replace_run(*out, /*resumable=*/false);
     std::error_code ec;
     if (fs::exists(folders[0] / "table_run.json", ec)) {
       const TableResult result = merge_tables(*out, folders);

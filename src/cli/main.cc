@@ -3,6 +3,7 @@
 // Every command validates its input first; bad input prints one line "offroad: error: ..." and exits 2.
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 
 #include <CLI/CLI.hpp>
@@ -52,6 +53,10 @@ int main(int argc, char** argv) {
   } catch (const offroad::InputError& e) {
     std::fprintf(stderr, "offroad: error: %s\n", e.what());
     return 2;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // the system refused a file operation (a full disk, a read-only folder): not a bug
+    std::fprintf(stderr, "offroad: error: %s: %s\n", e.path1().string().c_str(), e.code().message().c_str());
+    return leave(2);
   } catch (const offroad::TooManyStuckDecisions& e) {
     std::fprintf(stderr, "offroad: error: %s\n", e.what());
     return leave(1);

@@ -18,6 +18,9 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--profile", options->profile, "quick (seconds, for CI) or full (the benchmark's run)");
   cmd->add_option("--seed", *seed, "training seed S");
   cmd->add_option("--out", *out, "output folder (default baselines/<method>/seed<S>/)");
+  cmd->add_flag("--overwrite", options->overwrite,
+                "replace the training the output folder holds (without it, such a folder is refused, so the "
+                "bundled baselines/ are never trained over by accident)");
   cmd->add_option("--teacher", *teacher, "tadpo, ppo+bc, bc, dagger, iql, sac+teacher: teacher checkpoint (default baselines/teacher/seed0/policy.ckpt: every student seed learns from the one bundled teacher)");
   cmd->add_option("--teacher-base", options->teacher_base,
                   "teacher only: none (the policy's output is the action) or pid (a residual policy on the PID "

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <string_view>
 #include <initializer_list>
 
 namespace offroad {
@@ -33,6 +34,13 @@ inline uint64_t derive_seed(uint64_t seed, std::initializer_list<uint64_t> strea
 inline uint64_t hash_name(const char* s) {
   uint64_t h = 1469598103934665603ULL;
   for (; *s; ++s) h = (h ^ static_cast<unsigned char>(*s)) * 1099511628211ULL;
+  return h;
+}
+
+/// FNV-1a of any bytes (a file's, for recording which build of it a run used).
+inline uint64_t hash_bytes(std::string_view bytes) {
+  uint64_t h = 1469598103934665603ULL;
+  for (char c : bytes) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ULL;
   return h;
 }
 

@@ -16,8 +16,10 @@
 #include "core/json_reader.h"
 #include "core/paths.h"
 #include "core/random.h"
+#include "core/run_folder.h"
 #include "core/thread_pool.h"
 #include "harness/mpi_shard.h"
+#include "harness/plugins.h"
 #include "harness/run_info.h"
 #include "offroad/error.h"
 #include "scenario/suite.h"
@@ -119,6 +121,26 @@ size_t match_record(const EpisodeRecord& record, const std::vector<Job>& jobs, c
   return it->second;
 }
 
+// A reset that throws InputError is a controller that cannot run at all (its checkpoint is missing,
+// truncated or of the wrong role): one reset before the first episode turns that into one error
+// instead of an episode's controller_error each. Other faults stay each episode's own.
+void check_controller_starts(Controller& controller, const std::string& name, const World& world, uint64_t seed,
+                             const WorldOptions& options) {
+  EpisodeContext context;
+  context.route = &world.route();
+  context.terrain = &world.terrain();
+  context.vehicle = world.vehicle_info();
+  context.control_dt = options.control_dt;
+  context.seed = seed;
+  try {
+    controller.reset(context);
+  } catch (const InputError& e) {
+    throw InputError("controller \"" + name + "\" cannot start: " + e.what());
+  } catch (...) {
+    // a fault of the episode, recorded as its controller_error
+  }
+}
+
 }  // namespace
 
 EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& registry) {
@@ -130,6 +152,20 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
   if (config.shard.count < 1 || config.shard.index < 0 || config.shard.index >= config.shard.count)
     throw InputError("--shard " + config.shard.name() + ": expected i/N with 0 <= i < N");
   if (config.resume && config.out_dir.empty()) throw InputError("--resume needs the output folder of the run to continue");
+  if (config.resume && config.overwrite) throw InputError("--resume and --overwrite: give one (continue the run, or replace it)");
+  const fs::path run_file = config.out_dir / "run.json";
+  nlohmann::json recorded_run;
+  if (config.resume) {
+    std::error_code ec;
+    if (!fs::exists(run_file, ec))
+      throw InputError("--resume " + config.out_dir.string() + ": no run.json there, so nothing to resume (not an "
+                       "`offroad eval --out` folder, or one written before resume existed)");
+    recorded_run = JsonDocument::load(run_file).json();
+    const nlohmann::json* plugins = recorded_run.contains("run") ? &recorded_run["run"] : nullptr;
+    require_recorded_controller(config.controller, registry,
+                                plugins && plugins->is_object() ? plugins->value("plugins", nlohmann::json()) : nlohmann::json(),
+                                run_file.string());
+  }
   const auto probe_controller = registry.create(config.controller, config.controller_config);  // throws on bad name/config
   const Suite suite = load_suite(config.suite);
   const int n_routes = config.routes < 0 ? static_cast<int>(suite.routes.size()) : config.routes;
@@ -142,6 +178,7 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
   // under MPI each rank runs the shard of its rank; the files describe the whole run
   const Shard shard = group.size > 1 ? Shard{group.rank, group.size} : config.shard;
   const bool writes_files = !config.out_dir.empty() && group.rank == 0;
+  if (writes_files && !config.resume && !config.overwrite) refuse_to_replace_run(config.out_dir, /*resumable=*/true);
 
   std::vector<std::string> route_ids;
   for (int r = 0; r < n_routes; ++r) route_ids.push_back(suite.routes[r].id);
@@ -165,15 +202,10 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
   auto owned = [&](size_t j) { return shard.contains(config.first_episode_index + j); };
 
   // what an interrupted run already recorded
-  const fs::path run_file = config.out_dir / "run.json";
   const fs::path episodes_path = config.out_dir / "episodes.jsonl";
   std::vector<std::optional<EpisodeRecord>> slots(jobs.size());
   if (config.resume) {
-    std::error_code ec;
-    if (!fs::exists(run_file, ec))
-      throw InputError("--resume " + config.out_dir.string() + ": no run.json there, so nothing to resume (not an "
-                       "`offroad eval --out` folder, or one written before resume existed)");
-    check_same_run(JsonDocument::load(run_file).json(), identity, run_file.string());
+    check_same_run(recorded_run, identity, run_file.string());
     const EpisodeLog log = read_episode_log(episodes_path);
     const auto index = index_episodes(jobs);
     std::vector<int> line_of(jobs.size(), 0);
@@ -204,7 +236,8 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
   }
   const size_t already = expected - todo.size();
 
-  ThreadPool pool(config.jobs);
+  // never more workers than episodes to run (--jobs 1000 for one episode starts one)
+  ThreadPool pool(static_cast<int>(std::clamp<size_t>(todo.size(), 1, static_cast<size_t>(config.jobs))));
   std::vector<int> needed_routes;
   for (size_t j : todo)
     if (needed_routes.empty() || needed_routes.back() != jobs[j].route_index) needed_routes.push_back(jobs[j].route_index);
@@ -213,19 +246,26 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
     const int r = needed_routes[i];
     terrains[r] = std::make_shared<const Terrain>(generate_terrain(suite.routes[r].terrain));
   });
-  // a vehicle model that does not compile is bad input, reported before anything runs
-  if (!needed_routes.empty()) World probe(suite.routes[needed_routes[0]], terrains[needed_routes[0]], config.episode.world);
+  // a vehicle model that does not compile is bad input, reported before anything runs; so is a
+  // controller that cannot start at all (a missing or corrupt checkpoint)
+  if (!needed_routes.empty()) {
+    const Route& first = suite.routes[needed_routes[0]];
+    World probe(first, terrains[needed_routes[0]], config.episode.world);
+    const uint64_t seed = derive_seed(jobs[todo[0]].seed, {hash_name(first.id.c_str()), hash_name("controller")});
+    check_controller_starts(*probe_controller, config.controller, probe, seed, config.episode.world);
+  }
 
-  std::ofstream episodes_file;
+  std::optional<AppendFile> episodes_file;
   if (writes_files) {
-    fs::create_directories(config.out_dir);
     if (!config.resume) {
+      // a replaced run's files go first, so an interrupted replacement never mixes two runs
+      std::error_code ec;
+      for (const char* name : {"run.json", "episodes.jsonl", "summary.json"}) fs::remove(config.out_dir / name, ec);
       nlohmann::json recorded = identity;
       recorded["run"] = run_info();
       write_file_atomic(run_file, recorded.dump(2) + "\n");
     }
-    episodes_file.open(episodes_path, config.resume ? std::ios::app : std::ios::trunc);
-    if (!episodes_file) throw InputError(episodes_path.string() + ": cannot write");
+    episodes_file.emplace(episodes_path, config.resume ? AppendFile::Mode::append : AppendFile::Mode::truncate);
   }
 
   EpisodeOptions episode_options = config.episode;
@@ -235,9 +275,20 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
   const auto start = std::chrono::steady_clock::now();
   std::string fatal;  // TooManyStuckDecisions: the run stops, what finished is kept
   std::atomic<bool> fatal_stop{false};
+  std::string write_error;  // a record that could not be written: the run stops, what is on disk is kept
   pool.parallel_for(todo.size(), [&](size_t t, int) {
     if (config.stop && config.stop->stop.load()) return;
     if (fatal_stop.load()) return;
+    // counted for the interrupt handler's "waiting for N running episodes"
+    struct Running {
+      std::atomic<int>* count;
+      explicit Running(std::atomic<int>* c) : count(c) {
+        if (count) ++*count;
+      }
+      ~Running() {
+        if (count) --*count;
+      }
+    } running(config.stop ? &config.stop->running : nullptr);
     const size_t j = todo[t];
     const Job& job = jobs[j];
     const Route& route = suite.routes[job.route_index];
@@ -271,9 +322,16 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
     record.suite = suite.name;
     record.route_index = job.route_index;
     std::lock_guard lock(mutex);
-    if (episodes_file.is_open()) {
-      episodes_file << to_json(record).dump() << '\n';
-      episodes_file.flush();
+    if (!write_error.empty()) return;
+    if (episodes_file) {
+      try {
+        episodes_file->write(to_json(record).dump() + "\n");
+        episodes_file->sync();
+      } catch (const InputError& e) {
+        write_error = e.what();
+        fatal_stop = true;
+        return;
+      }
     }
     ++finished;
     if (config.progress) {
@@ -286,7 +344,20 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
     if (config.on_episode) config.on_episode(record);
     slots[j] = std::move(record);
   });
-  if (episodes_file.is_open()) episodes_file.close();
+  if (episodes_file && write_error.empty()) {
+    try {
+      episodes_file->close();
+    } catch (const InputError& e) {
+      write_error = e.what();
+    }
+  }
+  if (!write_error.empty()) {
+    size_t kept = 0;
+    for (const auto& slot : slots) kept += slot.has_value();
+    throw InputError(write_error + "; the run stopped with " + std::to_string(kept) + " episodes recorded in " +
+                     episodes_path.string() + " (free space, then continue with --resume " + config.out_dir.string() +
+                     ")");
+  }
 
   EvalResult result;
   if (group.size > 1) {

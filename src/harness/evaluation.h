@@ -34,6 +34,9 @@ struct EvalConfig {
   /// Continue the run already in out_dir: its recorded episodes are kept and not run again. Its
   /// run.json must describe this same run (InputError naming the first differing field otherwise).
   bool resume = false;
+  /// Replace the run already in out_dir. Without it (or resume), a folder that holds a run is
+  /// refused (InputError naming the run and both options).
+  bool overwrite = false;
   /// Run only this shard of the episode list (episode k: shard k mod N). Under mpirun with several
   /// ranks the shard is the rank's and the records are gathered at rank 0, which writes the files.
   Shard shard;

@@ -5,7 +5,11 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <cstdio>
 #include <sstream>
+
+#include "core/paths.h"
+#include "core/random.h"
 
 #include "offroad/error.h"
 #include "offroad/version.h"
@@ -13,6 +17,20 @@
 namespace offroad {
 
 namespace fs = std::filesystem;
+
+namespace {
+std::vector<LoadedPlugin>& registry_of_loaded() {
+  static std::vector<LoadedPlugin> plugins;
+  return plugins;
+}
+
+std::string file_fingerprint(const std::string& file) {
+  const uint64_t hash = hash_bytes(read_file(file));
+  char text[17];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(hash));
+  return text;
+}
+}  // namespace
 
 void load_plugin(const std::string& file, ControllerRegistry& registry) {
   std::error_code ec;
@@ -54,11 +72,32 @@ void load_plugin(const std::string& file, ControllerRegistry& registry) {
     if (registry.contains(factory.name))
       throw InputError("plugin " + file + ": controller \"" + factory.name + "\" is already registered by " +
                        registry.factory(factory.name).origin);
+  LoadedPlugin loaded{fs::absolute(file).lexically_normal().string(), tag, file_fingerprint(file), {}};
   for (auto factory : staged.factories()) {
     factory.origin = file;
+    loaded.controllers.push_back(factory.name);
     registry.add(std::move(factory));
   }
+  registry_of_loaded().push_back(std::move(loaded));
   // the handle stays open for the life of the process: its factories and vtables live in it
+}
+
+std::vector<LoadedPlugin> loaded_plugins() { return registry_of_loaded(); }
+
+void require_recorded_controller(const std::string& controller, const ControllerRegistry& registry,
+                                 const nlohmann::json& recorded_plugins, const std::string& run_file) {
+  if (registry.contains(controller)) return;
+  if (recorded_plugins.is_array()) {
+    for (const auto& plugin : recorded_plugins) {
+      if (!plugin.is_object() || !plugin.contains("controllers") || !plugin["controllers"].is_array()) continue;
+      for (const auto& name : plugin["controllers"])
+        if (name.is_string() && name.get<std::string>() == controller)
+          throw InputError(run_file + ": controller \"" + controller + "\" came from the plugin " +
+                           plugin.value("path", std::string("?")) + " (fnv1a64 " + plugin.value("fnv1a64", std::string("?")) +
+                           "), which is not loaded; continue with --plugin " + plugin.value("path", std::string("?")));
+    }
+  }
+  registry.factory(controller);  // the unknown-controller error, listing the known ones
 }
 
 std::vector<std::string> plugins_from_environment() {

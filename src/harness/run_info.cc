@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "core/paths.h"
+#include "harness/plugins.h"
 #include "offroad/version.h"
 
 namespace offroad {
@@ -65,12 +66,21 @@ nlohmann::json run_info() {
   std::strftime(date.data(), date.size(), "%Y-%m-%dT%H:%M:%SZ", &tm);
   utsname u{};
   uname(&u);
-  return {{"version", kVersion},
-          {"git_revision", git_revision()},
-          {"date", date.data()},
-          {"machine", std::string(u.nodename) + " (" + u.machine + ", " + cpu_model() + ")"},
-          {"cpus", std::thread::hardware_concurrency()},
-          {"command", command_line()}};
+  nlohmann::json info = {{"version", kVersion},
+                         {"git_revision", git_revision()},
+                         {"date", date.data()},
+                         {"machine", std::string(u.nodename) + " (" + u.machine + ", " + cpu_model() + ")"},
+                         {"cpus", std::thread::hardware_concurrency()},
+                         {"command", command_line()}};
+  // a resume must load them again: its message names them (require_recorded_controller)
+  const auto plugins = loaded_plugins();
+  if (!plugins.empty()) {
+    info["plugins"] = nlohmann::json::array();
+    for (const auto& p : plugins)
+      info["plugins"].push_back(
+          {{"path", p.path}, {"abi_tag", p.abi_tag}, {"fnv1a64", p.fnv1a64}, {"controllers", p.controllers}});
+  }
+  return info;
 }
 
 }  // namespace offroad

@@ -10,6 +10,9 @@ namespace offroad {
 struct StopRequest {
   std::atomic<bool> stop{false};     ///< start no new episode; let running ones finish
   std::atomic<bool> abandon{false};  ///< also end running episodes now, unrecorded
+  /// Episodes running now (the harness counts them), so the interrupt handler can say at once what
+  /// it is waiting for.
+  std::atomic<int> running{0};
 };
 
 /// The process-wide StopRequest.
@@ -17,6 +20,7 @@ StopRequest& process_stop_request();
 
 /// SIGINT and SIGTERM: the first sets stop, the second sets abandon and restores the default action,
 /// so a third kills the process (a controller stuck inside act() cannot be abandoned any other way).
+/// Each says on stderr at once what happens next ("stopping: waiting for the 2 running episodes").
 void install_interrupt_handlers();
 
 /// The exit code of a run that stopped early on a signal (128 + SIGINT, as shells report Ctrl-C).

@@ -11,9 +11,11 @@
 
 #include "core/json_reader.h"
 #include "core/paths.h"
+#include "core/run_folder.h"
 #include "harness/evaluation.h"
 #include "harness/figures.h"
 #include "harness/mpi_shard.h"
+#include "harness/plugins.h"
 #include "harness/run_info.h"
 #include "offroad/error.h"
 #include "scenario/suite.h"
@@ -379,12 +381,19 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
   if (!config.shard.whole()) identity["shard"] = {{"index", config.shard.index}, {"count", config.shard.count}};
   const ProcessGroup group = process_group();
   const std::filesystem::path run_file = config.out_dir / "table_run.json";
+  if (config.resume && config.overwrite) throw InputError("--resume and --overwrite: give one (continue the table, or replace it)");
   if (config.resume) {
     std::error_code ec;
     if (!std::filesystem::exists(run_file, ec))
       throw InputError("--resume " + config.out_dir.string() + ": no table_run.json there, so nothing to resume");
-    check_same_run(JsonDocument::load(run_file).json(), identity, run_file.string());
+    const nlohmann::json recorded = JsonDocument::load(run_file).json();
+    const nlohmann::json* info = recorded.contains("run") ? &recorded["run"] : nullptr;
+    const nlohmann::json plugins =
+        info && info->is_object() ? info->value("plugins", nlohmann::json()) : nlohmann::json();
+    for (const auto& row : rows) require_recorded_controller(row.controller, registry, plugins, run_file.string());
+    check_same_run(recorded, identity, run_file.string());
   } else if (group.rank == 0) {
+    if (!config.overwrite) refuse_to_replace_run(config.out_dir, /*resumable=*/true);
     nlohmann::json recorded = identity;
     recorded["run"] = run_info();
     write_file_atomic(run_file, recorded.dump(2) + "\n");
@@ -438,6 +447,9 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
           eval.out_dir = row_run_dir(config.out_dir, row.name, runs[v], suite);
           std::error_code ec;
           eval.resume = config.resume && std::filesystem::exists(eval.out_dir / "run.json", ec);
+          // a new table replaces the row runs it evaluates (the folder's table was already refused
+          // or --overwrite given); rows it does not evaluate are left as they are
+          eval.overwrite = !eval.resume;
           eval.shard = config.shard;
           eval.first_episode_index = run_offset;
           eval.stop = config.stop;

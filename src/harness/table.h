@@ -82,6 +82,9 @@ struct TableConfig {
   /// Continue the table already in out_dir (its table_run.json must match this config); finished
   /// episodes of every row's runs are kept.
   bool resume = false;
+  /// Replace the table already in out_dir (its table_run.json, table files and the row runs it
+  /// evaluates). Without it (or resume), a folder that holds a table is refused.
+  bool overwrite = false;
   /// Run only this shard of the table's episode list (all rows x suites x routes x repeats, in
   /// that order; episode k: shard k mod N). Merge the shards' folders with merge_tables.
   Shard shard;

@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <ostream>
 #include <map>
 #include <set>
 
+#include "core/paths.h"
 #include "learning/training_pipeline.h"
 #include "offroad/error.h"
 
@@ -95,10 +95,10 @@ TableTrainingResult run_table_training(const std::vector<TrainingJob>& jobs, con
     log << prefix << name << " (profile " << profile << ") -> " << job.out.string() << std::endl;
     const auto start = std::chrono::steady_clock::now();
     try {
-      std::filesystem::create_directories(job.out);
       // a run.json left by an earlier run would make an interrupted retrain look finished
-      std::filesystem::remove(job.out / "run.json");
-      std::ofstream progress(job.out / "train.log");
+      std::error_code ec;
+      std::filesystem::remove(job.out / "run.json", ec);
+      LogFile progress(job.out / "train.log", AppendFile::Mode::truncate);
       learning::TrainOptions options;
       options.method = job.method;
       options.profile = profile;
@@ -109,7 +109,10 @@ TableTrainingResult run_table_training(const std::vector<TrainingJob>& jobs, con
       options.student_sensor = job.student_sensor;
       options.student_guidance = job.student_guidance;
       options.teacher_base = job.teacher_base;
+      // --retrain asked for exactly these folders to be trained again
+      options.overwrite = true;
       const learning::TrainResult r = learning::run_training(options, &progress);
+      progress.close();
       ++result.trained;
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       char line[256];

@@ -96,7 +96,7 @@ TrainResult run_imitation_training(const TrainOptions& options, TrainProfile pro
     throw InputError("train: run_imitation_training got method \"" + method + "\" (known: bc, dagger, iql)");
   const auto start = Clock::now();
   const std::filesystem::path out = options.out.empty() ? default_run_dir(method, options.seed) : options.out;
-  std::filesystem::create_directories(out);
+  prepare_run_folder(options, out);
   const uint64_t seed = derive_seed(options.seed, {hash_name("train"), hash_name(method.c_str())});
   BcConfig bc = profile.bc;
   DaggerConfig dagger = profile.dagger;

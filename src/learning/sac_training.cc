@@ -31,7 +31,7 @@ TrainResult run_sac_training(const TrainOptions& options, TrainProfile profile, 
   const bool with_teacher = method == "sac+teacher";
   const auto start = Clock::now();
   const std::filesystem::path out = options.out.empty() ? default_run_dir(method, options.seed) : options.out;
-  std::filesystem::create_directories(out);
+  prepare_run_folder(options, out);
   SacConfig sac = profile.sac;
   sac.seed = derive_seed(options.seed, {hash_name("train"), hash_name(method.c_str())});
   validate(sac);

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/paths.h"
 #include "offroad/error.h"
 
 namespace offroad::learning {
@@ -139,30 +140,18 @@ void write_learning_curve(const std::vector<IterationStats>& history, const std:
   }
   std::vector<uchar> png;
   if (!cv::imencode(".png", image, png)) throw InputError("learning curve: cannot encode " + file.string());
-  try {
-    std::filesystem::create_directories(file.parent_path().empty() ? "." : file.parent_path());
-  } catch (const std::exception& e) {
-    throw InputError("learning curve: cannot create the folder of " + file.string() + ": " + e.what());
-  }
-  std::ofstream out(file, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-  if (!out) throw InputError("learning curve: cannot write " + file.string());
+  write_file_atomic(file, std::string(png.begin(), png.end()));
 }
 
-TrainingLog::TrainingLog(const std::filesystem::path& csv_file) : file_(csv_file) {
-  if (!csv_file.parent_path().empty()) std::filesystem::create_directories(csv_file.parent_path());
-  out_.open(csv_file, std::ios::trunc);
-  if (!out_) throw InputError("training log: cannot write " + csv_file.string());
+TrainingLog::TrainingLog(const std::filesystem::path& csv_file) : out_(csv_file, AppendFile::Mode::truncate) {
   const auto& keys = iteration_csv_keys();
-  for (size_t i = 0; i < keys.size(); ++i) out_ << (i ? "," : "") << keys[i];
-  out_ << "\n";
-  out_.flush();
+  std::string header;
+  for (size_t i = 0; i < keys.size(); ++i) header += (i ? "," : "") + keys[i];
+  out_.write(header + "\n");
 }
 
 void TrainingLog::append(const IterationStats& stats) {
-  out_ << iteration_csv_row(stats) << "\n";
-  out_.flush();
-  if (!out_) throw InputError("training log: cannot write " + file_.string());
+  out_.write(iteration_csv_row(stats) + "\n");
   history_.push_back(stats);
 }
 

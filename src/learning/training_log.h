@@ -3,10 +3,11 @@
 #pragma once
 
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <string>
 #include <vector>
+
+#include "core/paths.h"
 
 namespace offroad::learning {
 
@@ -64,14 +65,14 @@ void write_learning_curve(const std::vector<IterationStats>& history, const std:
 /// Appends iterations to a CSV file (header written on open) and keeps them for the curve.
 class TrainingLog {
  public:
-  /// Truncates `csv_file` and writes the header. Throws InputError naming it on failure.
+  /// Truncates `csv_file` and writes the header. Every write is checked: a failure throws
+  /// InputError naming the file, and the rows already written stay whole.
   explicit TrainingLog(const std::filesystem::path& csv_file);
   void append(const IterationStats& stats);
   const std::vector<IterationStats>& history() const { return history_; }
 
  private:
-  std::filesystem::path file_;
-  std::ofstream out_;
+  AppendFile out_;
   std::vector<IterationStats> history_;
 };
 

@@ -4,6 +4,7 @@
 
 #include "core/paths.h"
 #include "core/random.h"
+#include "core/run_folder.h"
 #include "learning/imitation_training.h"
 #include "learning/learned_controllers.h"
 #include "learning/policy_checkpoint.h"
@@ -262,6 +263,13 @@ void apply_student_base(const TrainOptions& options, TrainProfile& profile) {
   }
 }
 
+void prepare_run_folder(const TrainOptions& options, const std::filesystem::path& out) {
+  if (!options.overwrite) refuse_to_replace_run(out, /*resumable=*/false);
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec) throw InputError(out.string() + ": cannot create the output folder: " + ec.message());
+}
+
 bool learns_from_teacher(const std::string& method) { return method != "teacher" && method != "ppo" && method != "sac"; }
 
 TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
@@ -285,7 +293,6 @@ TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
   }
   const auto start = Clock::now();
   const std::filesystem::path out = options.out.empty() ? default_run_dir(method, options.seed) : options.out;
-  std::filesystem::create_directories(out);
 
   // tadpo, ppo+bc: the teacher and the observation config it was trained with, checked before any work
   std::optional<DrivingPolicy> teacher;
@@ -305,6 +312,7 @@ TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
     // weaves the vehicle off its path, so a residual teacher starts at std 0.37
     profile.teacher_network.initial_log_std = std::min(profile.teacher_network.initial_log_std, -1.0);
   }
+  prepare_run_folder(options, out);
 
   const auto routes = std::make_shared<const std::vector<DrivingRoute>>(training_routes(profile.routes));
   say(progress, method + " [" + profile.name + ", seed " + std::to_string(options.seed) + "]: " +

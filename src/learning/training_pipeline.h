@@ -87,7 +87,15 @@ struct TrainOptions {
   std::string student_sensor;
   /// student methods but sac and sac+teacher: "sparse" or "dense" (StudentGuidance); empty: sparse.
   std::string student_guidance;
+  /// Replace the training already in `out`. Without it, a folder that holds a run (a run.json,
+  /// policy.ckpt or training.csv) is refused: the bundled checkpoints are never trained over by
+  /// accident.
+  bool overwrite = false;
 };
+
+/// Creates a training's output folder once its options are validated; throws InputError naming the
+/// run it holds unless `options.overwrite`.
+void prepare_run_folder(const TrainOptions& options, const std::filesystem::path& out);
 
 struct TrainResult {
   std::filesystem::path checkpoint;

@@ -17,6 +17,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/paths.h"
 #include "offroad/error.h"
 
 extern char** environ;
@@ -63,7 +64,7 @@ bool write_all(int fd, const unsigned char* bytes, size_t size) {
 }  // namespace
 
 struct VideoWriter::Impl {
-  std::filesystem::path file, partial, log;
+  std::filesystem::path file, target, partial, log;
   int width = 0, height = 0;
   int pipe_fd = -1;
   pid_t encoder = -1;
@@ -106,14 +107,11 @@ VideoWriter::VideoWriter(const std::filesystem::path& file, int width, int heigh
   v.file = file;
   v.width = width;
   v.height = height;
-  const std::filesystem::path folder = file.has_parent_path() ? file.parent_path() : ".";
-  std::error_code error;
-  std::filesystem::create_directories(folder, error);
-  if (error)
-    throw InputError("video '" + file.string() + "': cannot create folder '" + folder.string() +
-                     "': " + error.message());
+  // only ever a regular file is replaced (a link is written through to its target)
+  v.target = output_target(file);
+  const std::filesystem::path folder = v.target.has_parent_path() ? v.target.parent_path() : ".";
   // The encoder writes beside the target and the file is renamed into place when complete.
-  const std::string hidden = std::string(".").append(file.filename().string());
+  const std::string hidden = std::string(".").append(v.target.filename().string());
   v.partial = folder / std::string(hidden).append(".part");
   v.log = folder / std::string(hidden).append(".log");
 
@@ -175,7 +173,7 @@ void VideoWriter::write(const cv::Mat& bgr_frame) {
     v.finish_encoder();
     const std::string message = v.encoder_log();
     v.remove_temporaries();
-    throw std::runtime_error("video '" + v.file.string() + "': the ffmpeg encoder stopped: " + message);
+    throw InputError("video '" + v.file.string() + "': the ffmpeg encoder stopped: " + message);
   }
   ++frames_;
 }
@@ -191,14 +189,14 @@ void VideoWriter::close() {
   if (status != 0) {
     const std::string message = v.encoder_log();
     v.remove_temporaries();
-    throw std::runtime_error("video '" + v.file.string() + "': ffmpeg exited with status " +
+    throw InputError("video '" + v.file.string() + "': ffmpeg exited with status " +
                              std::to_string(status) + ": " + message);
   }
   std::error_code error;
-  std::filesystem::rename(v.partial, v.file, error);
+  std::filesystem::rename(v.partial, v.target, error);
   v.remove_temporaries();
   if (error)
-    throw std::runtime_error("video '" + v.file.string() + "': cannot move the finished file into place: " +
+    throw InputError("video '" + v.file.string() + "': cannot move the finished file into place: " +
                              error.message());
 }
 

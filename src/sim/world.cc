@@ -15,6 +15,11 @@
 
 namespace offroad {
 
+bool is_fault_outcome(Outcome outcome) {
+  return outcome == Outcome::controller_error || outcome == Outcome::controller_timeout ||
+         outcome == Outcome::sim_unstable;
+}
+
 const char* outcome_name(Outcome outcome) {
   switch (outcome) {
     case Outcome::none: return "none";

@@ -32,6 +32,9 @@ enum class Outcome {
   controller_timeout,  ///< the controller exceeded its per-decision wall-clock limit (harness-level)
 };
 const char* outcome_name(Outcome outcome);
+/// A fault rather than a drive: the controller threw, returned a non-finite action or hung, or the
+/// simulation became unstable.
+bool is_fault_outcome(Outcome outcome);
 /// Inverse of outcome_name; nullopt for an unknown name.
 std::optional<Outcome> outcome_from_name(const std::string& name);
 

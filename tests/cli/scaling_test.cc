@@ -10,12 +10,12 @@
 #include <fstream>
 #include <thread>
 
+#include "../short_suite.h"
 #include "command.h"
 #include "core/json_reader.h"
 #include "core/paths.h"
 #include "harness/episode.h"
 #include "harness/run_files.h"
-#include "scenario/suite.h"
 
 namespace offroad {
 namespace {
@@ -28,29 +28,13 @@ using test::temp_dir;
 
 constexpr int kRoutes = 6, kRepeats = 2, kEpisodes = kRoutes * kRepeats;
 
-// Six short straight routes of different lengths on a small flat map: an episode is a World build
-// and a few simulated seconds, long enough to signal the process between episodes.
+// Six short straight routes: an episode is a World build and a few simulated seconds, long enough
+// to signal the process between episodes.
 fs::path suite_file() {
   static const fs::path file = [] {
     const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "scaling";
     fs::create_directories(dir);
-    Suite suite{"scaling-short", "hybrid", {}};
-    for (int i = 0; i < kRoutes; ++i) {
-      Route r;
-      r.id = "short-" + std::to_string(i + 1);
-      r.category = "hybrid";
-      r.terrain = {"flat", 1, {{"size_m", 64}, {"edge_margin_m", 4}}};
-      const double y = -20.0 + 8.0 * i, length = 10.0 + 3.0 * i;
-      r.start = {-15.0, y, 0.0};
-      r.goal = {-15.0 + length, y};
-      r.goal_radius = 1.5;
-      r.time_limit_s = 15.0;
-      r.reference_path = {{-15.0, y}, {-15.0 + length / 2, y}, {-15.0 + length, y}};
-      suite.routes.push_back(r);
-    }
-    const fs::path f = dir / "short.json";
-    write_file_atomic(f, suite_to_json(suite));
-    return f;
+    return test::write_short_suite({"scaling-short", kRoutes, 10.5, 3.0, 15.0}, dir / "short.json");
   }();
   return file;
 }
@@ -144,6 +128,10 @@ TEST(Resume, SigintLeavesAPartialSummaryAndResumeCompletesIt) {
     const std::string output = eval.output();
     EXPECT_NE(output.find("offroad: interrupted:"), std::string::npos) << output;
     EXPECT_NE(output.find("resume with: "), std::string::npos) << output;
+    // said at once, before the running episodes end, not only in the final report
+    const size_t stopping = output.find("offroad: stopping: no new episode starts; waiting for the ");
+    EXPECT_NE(stopping, std::string::npos) << output;
+    EXPECT_LT(stopping, output.find("offroad: interrupted:")) << output;
     EXPECT_NE(output.find("--resume " + out.string()), std::string::npos) << output;
   }
   const nlohmann::json summary = JsonDocument::load(out / "summary.json").json();
@@ -180,6 +168,11 @@ TEST(Shards, MergedShardsEqualOneRun) {
   }
   const auto merged = run("merge " + (root / "merged").string() + dirs);
   ASSERT_EQ(merged.code, 0) << merged.output;
+  expect_same_as_reference(root / "merged");
+  // merging again into a folder that holds the merged run: refused, unless --overwrite
+  expect_input_error(run("merge " + (root / "merged").string() + dirs), "holds a finished eval");
+  expect_input_error(run("merge " + (root / "shard0").string() + dirs), "is also one of the shards' folders");
+  ASSERT_EQ(run("merge --overwrite " + (root / "merged").string() + dirs).code, 0);
   expect_same_as_reference(root / "merged");
   expect_input_error(run("merge " + (root / "half").string() + " " + (root / "shard0").string()),
                      "6 of 12 episodes are missing");

@@ -239,10 +239,6 @@ long resident_bytes() {
   return resident * sysconf(_SC_PAGESIZE);
 }
 
-bool is_harness_outcome(Outcome o) {
-  return o == Outcome::controller_error || o == Outcome::controller_timeout || o == Outcome::sim_unstable;
-}
-
 TEST(FaultContainment, ThousandFaultyEpisodesAreAllRecordedAndMemoryStaysFlat) {
   const ControllerRegistry registry = test_registry();
   EvalConfig config;
@@ -280,7 +276,7 @@ TEST(FaultContainment, ThousandFaultyEpisodesAreAllRecordedAndMemoryStaysFlat) {
                               " \"" + r.detail + "\"";
     switch (fault) {
       case Fault::none:
-        EXPECT_FALSE(is_harness_outcome(r.outcome)) << where;
+        EXPECT_FALSE(is_fault_outcome(r.outcome)) << where;
         EXPECT_NE(r.outcome, Outcome::none) << where;
         EXPECT_GE(r.decisions, 1) << where;
         break;

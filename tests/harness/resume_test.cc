@@ -15,47 +15,12 @@
 #include "offroad/error.h"
 #include "offroad/registry.h"
 #include "scenario/suite.h"
+#include "short_suite.h"
 
 namespace offroad {
 namespace {
 
 namespace fs = std::filesystem;
-
-// Four short straight routes of different lengths on a small flat map: the PID tracker reaches
-// every goal within a few simulated seconds, and the records differ from route to route.
-fs::path write_short_suite() {
-  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "resume";
-  fs::create_directories(dir);
-  Suite suite{"resume-short", "hybrid", {}};
-  for (int i = 0; i < 4; ++i) {
-    Route r;
-    r.id = "short-" + std::to_string(i + 1);
-    r.category = "hybrid";
-    r.terrain = {"flat", 1, {{"size_m", 64}, {"edge_margin_m", 4}}};
-    const double y = -12.0 + 8.0 * i, length = 8.0 + 3.0 * i;
-    r.start = {-10.0, y, 0.0};
-    r.goal = {-10.0 + length, y};
-    r.goal_radius = 1.5;
-    r.time_limit_s = 12.0;
-    r.reference_path = {{-10.0, y}, {-10.0 + length / 2, y}, {-10.0 + length, y}};
-    suite.routes.push_back(r);
-  }
-  const fs::path file = dir / "short.json";
-  write_file_atomic(file, suite_to_json(suite));
-  return file;
-}
-
-EvalConfig short_config(const fs::path& out) {
-  EvalConfig config;
-  config.controller = "pid";
-  config.suite = write_short_suite().string();
-  config.repeats = 2;
-  config.seed = 11;
-  config.jobs = 2;
-  config.out_dir = out;
-  config.progress = false;
-  return config;
-}
 
 std::vector<nlohmann::json> deterministic(const std::vector<EpisodeRecord>& records) {
   std::vector<nlohmann::json> out;

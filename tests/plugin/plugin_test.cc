@@ -202,6 +202,26 @@ TEST(PluginCli, EvalConfiguresAndTimesAPluginControllerLikeABuiltIn) {
   EXPECT_NE(bad.output.find("lookahead"), std::string::npos) << bad.output;
 }
 
+TEST(PluginCli, ARunRecordsItsPluginsAndAResumeWithoutThemSaysWhatToPass) {
+  const fs::path out = temp_dir("resume");
+  const std::string eval = "eval --controller pure-pursuit --suite hybrid --routes 1 ";
+  ASSERT_EQ(offroad(eval + "--plugin " + kGood + " --out " + out.string()).code, 0);
+  const std::string path = fs::absolute(kGood).lexically_normal().string();
+  const nlohmann::json plugins = read_json(out / "run.json")["run"]["plugins"];
+  ASSERT_EQ(plugins.size(), 1u) << plugins.dump();
+  EXPECT_EQ(plugins[0]["path"], path);
+  EXPECT_EQ(plugins[0]["abi_tag"], kAbiTag);
+  EXPECT_EQ(plugins[0]["controllers"], nlohmann::json::array({"pure-pursuit"}));
+  EXPECT_EQ(plugins[0]["fnv1a64"].get<std::string>().size(), 16u);
+  const CommandResult resumed = offroad(eval + "--resume " + out.string());
+  EXPECT_EQ(resumed.code, 2) << resumed.output;
+  EXPECT_NE(resumed.output.find("controller \"pure-pursuit\" came from the plugin " + path), std::string::npos)
+      << resumed.output;
+  EXPECT_NE(resumed.output.find("continue with --plugin " + path), std::string::npos) << resumed.output;
+  const CommandResult with_plugin = offroad(eval + "--plugin " + kGood + " --resume " + out.string());
+  EXPECT_EQ(with_plugin.code, 0) << with_plugin.output;
+}
+
 TEST(PluginCli, APluginControllerIsATableRow) {
   const fs::path out = temp_dir("table");
   const fs::path rows = out / "my_rows.json";
