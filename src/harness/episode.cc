@@ -36,6 +36,11 @@ nlohmann::json EpisodeRecord::deterministic_json() const {
   return j;
 }
 
+double episode_completion(Outcome outcome, double max_progress, double route_length) {
+  if (outcome == Outcome::success) return 1.0;
+  return std::clamp(max_progress / std::max(route_length, 1e-9), 0.0, 1.0);
+}
+
 nlohmann::json to_json(const EpisodeRecord& r) {
   nlohmann::json trajectory = nlohmann::json::array();
   for (const auto& p : r.trajectory) trajectory.push_back({std::round(p.x * 100) / 100, std::round(p.y * 100) / 100});
@@ -226,8 +231,7 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
   record.trajectory.push_back(world.state().pose.position());
   record.outcome = outcome;
   record.detail = detail;
-  const double length = std::max(record.route_length_m, 1e-9);
-  record.completion = outcome == Outcome::success ? 1.0 : std::clamp(world.max_progress() / length, 0.0, 1.0);
+  record.completion = episode_completion(outcome, world.max_progress(), record.route_length_m);
   record.distance_m = world.distance_driven();
   record.duration_s = world.time();
   record.mean_speed = record.duration_s > 0 ? record.distance_m / record.duration_s : 0.0;

@@ -46,6 +46,10 @@ struct EpisodeRecord {
   nlohmann::json deterministic_json() const;
 };
 
+/// EpisodeRecord::completion of an episode that reached `max_progress` metres along a route of
+/// `route_length` metres and ended with `outcome` (none while it runs): 1.0 on success.
+double episode_completion(Outcome outcome, double max_progress, double route_length);
+
 nlohmann::json to_json(const EpisodeRecord& record);
 /// Parses a record written by to_json. Throws InputError naming `where` and the field.
 EpisodeRecord record_from_json(const nlohmann::json& j, const std::string& where);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
@@ -34,30 +35,91 @@ constexpr int kInsetWidth = 80, kInsetHeight = 60;
 constexpr double kHoldSeconds = 1.0;
 
 // Marker sizes and how much of the plan is drawn, per view: the top view shows 60 m of ground
-// across its height, so its markers are drawn larger and only near the vehicle.
+// across its height, so its markers are drawn larger and only near the vehicle. The chase and
+// onboard cameras look along the ground, where a fixed-size sphere is a blob near the camera and a
+// dot 100 m away: waypoints grow with their distance from the vehicle, keeping their apparent size.
 struct MarkerGeometry {
-  double waypoint_radius;   // metres
+  double waypoint_radius;   // metres, at least
+  double radius_per_metre;  // of distance from the vehicle
   double path_width;        // capsule radius, metres
   double reach;             // only plan points this close to the vehicle are drawn, metres
-  double waypoint_spacing;  // waypoints closer than this to the previous one drawn are skipped
+  double waypoint_spacing;  // waypoints closer than this (or 4 radii) to the previous one drawn are skipped
   double path_step;         // the predicted path is resampled this finely to follow the ground
 };
 
 MarkerGeometry marker_geometry(const std::string& view) {
-  if (view == "top") return {0.9, 0.3, 50.0, 3.0, 1.5};
-  return {0.35, 0.15, 120.0, 3.0, 1.0};
+  if (view == "top") return {0.9, 0.0, 0.3, 50.0, 3.0, 1.5};
+  return {0.3, 0.015, 0.15, 120.0, 3.0, 1.0};
 }
+
+}  // namespace
+
+SceneMarkers plan_markers(const World& world, const PlanView& plan, const std::string& view) {
+  const MarkerGeometry geometry = marker_geometry(view);
+  SceneMarkers m;
+  m.path_width = geometry.path_width;
+  const Heightmap& ground = world.terrain().heightmap;
+  const Pose2 pose = world.state().pose;
+  const Vec2 here = pose.position();
+  const Vec2 heading{std::cos(pose.yaw), std::sin(pose.yaw)};
+  auto lifted = [&](Vec2 p, double lift) {
+    return SceneMarkers::Point{p.x, p.y, ground.height(p.x, p.y) + lift};
+  };
+  constexpr size_t kHalf = SceneMarkers::kCapacity / 2;
+  bool any = false;
+  Vec2 previous;
+  for (const Vec2& p : plan.waypoints) {
+    const double distance = (p - here).norm();
+    if (distance > geometry.reach) continue;
+    // waypoints behind the car were passed: from the chase camera they would loom in the foreground
+    if ((p - here).dot(heading) <= 0) continue;
+    const double radius = std::max(geometry.waypoint_radius, geometry.radius_per_metre * distance);
+    if (any && (p - previous).norm() < std::max(geometry.waypoint_spacing, 4 * radius)) continue;
+    m.waypoints.push_back({lifted(p, 0.8 * radius), radius});
+    previous = p;
+    any = true;
+    if (m.waypoints.size() >= kHalf) break;
+  }
+  if (plan.predicted_path.empty()) return m;
+  // from the vehicle along the prediction (a tracker's single look-ahead point becomes a line)
+  std::vector<Vec2> points = {here};
+  points.insert(points.end(), plan.predicted_path.begin(), plan.predicted_path.end());
+  const Polyline line(std::move(points));
+  const int steps = static_cast<int>(std::ceil(line.length() / geometry.path_step));
+  for (int i = 0; i <= steps && m.path.size() <= kHalf; ++i) {
+    const Vec2 p = line.point_at(std::min(i * geometry.path_step, line.length()));
+    if ((p - here).norm() > geometry.reach) break;
+    m.path.push_back(lifted(p, m.path_width + 0.15));
+  }
+  return m;
+}
+
+HudInfo hud_info(const World& world, const Action& action, const Controller& controller) {
+  HudInfo hud;
+  const VehicleState s = world.state();
+  hud.time = s.time;
+  hud.speed = s.speed;
+  hud.steer = action.steer;
+  hud.throttle = action.throttle;
+  hud.completion = episode_completion(world.outcome(), world.max_progress(), world.route().length());
+  hud.controller = controller.name();
+  hud.route = world.route().id;
+  hud.outcome = world.outcome() != Outcome::none ? outcome_name(world.outcome()) : "";
+  return hud;
+}
+
+namespace {
 
 // Draws one episode's pictures: the view with the plan markers, the depth inset and the HUD.
 class EpisodePainter {
  public:
-  explicit EpisodePainter(const VideoStyle& style) : style_(style), geometry_(marker_geometry(style.view)) {}
+  explicit EpisodePainter(const VideoStyle& style) : style_(style) {}
 
   cv::Mat paint(const World& world, const Observation& observation, const Action& action,
                 const Controller& controller) {
     if (!renderer_) renderer_ = std::make_unique<Renderer>(world.model(), style_.width, style_.height);
     SceneMarkers markers;
-    if (style_.draw_plan) markers = plan_markers(world, controller.plan_view());
+    if (style_.draw_plan) markers = plan_markers(world, controller.plan_view(), style_.view);
     picture_ = renderer_->frame(world.data(), style_.width, style_.height, style_.view,
                                 style_.draw_plan ? &markers : nullptr);
     if (style_.view != "onboard") {
@@ -69,15 +131,7 @@ class EpisodePainter {
       else if (style_.inset == "depth")
         draw_inset(picture_, image_to_bgr(renderer_->depth(world.data(), kInsetWidth, kInsetHeight)));
     }
-    const VehicleState s = world.state();
-    hud_.time = s.time;
-    hud_.speed = s.speed;
-    hud_.steer = action.steer;
-    hud_.throttle = action.throttle;
-    hud_.progress = world.route().length() > 0 ? world.max_progress() / world.route().length() : 0.0;
-    hud_.controller = controller.name();
-    hud_.route = world.route().id;
-    hud_.outcome = world.outcome() != Outcome::none ? outcome_name(world.outcome()) : "";
+    hud_ = hud_info(world, action, controller);
     cv::Mat frame = picture_.clone();
     draw_hud(frame, hud_);
     return frame;
@@ -90,62 +144,61 @@ class EpisodePainter {
     cv::Mat frame = picture_.clone();
     HudInfo hud = hud_;
     hud.outcome = outcome_name(record.outcome);
+    hud.completion = record.completion;
     draw_hud(frame, hud);
     return frame;
   }
 
  private:
-  SceneMarkers plan_markers(const World& world, const PlanView& plan) const {
-    SceneMarkers m;
-    m.waypoint_radius = geometry_.waypoint_radius;
-    m.path_width = geometry_.path_width;
-    const Heightmap& ground = world.terrain().heightmap;
-    const Vec2 here = world.state().pose.position();
-    auto lifted = [&](Vec2 p, double lift) {
-      return SceneMarkers::Point{p.x, p.y, ground.height(p.x, p.y) + lift};
-    };
-    constexpr size_t kHalf = SceneMarkers::kCapacity / 2;
-    bool any = false;
-    Vec2 previous;
-    for (const Vec2& p : plan.waypoints) {
-      if ((p - here).norm() > geometry_.reach) continue;
-      if (any && (p - previous).norm() < geometry_.waypoint_spacing) continue;
-      m.waypoints.push_back(lifted(p, 0.8 * m.waypoint_radius));
-      previous = p;
-      any = true;
-      if (m.waypoints.size() >= kHalf) break;
-    }
-    if (plan.predicted_path.empty()) return m;
-    // from the vehicle along the prediction (a tracker's single look-ahead point becomes a line)
-    std::vector<Vec2> points = {here};
-    points.insert(points.end(), plan.predicted_path.begin(), plan.predicted_path.end());
-    const Polyline line(std::move(points));
-    const int steps = static_cast<int>(std::ceil(line.length() / geometry_.path_step));
-    for (int i = 0; i <= steps && m.path.size() <= kHalf; ++i) {
-      const Vec2 p = line.point_at(std::min(i * geometry_.path_step, line.length()));
-      if ((p - here).norm() > geometry_.reach) break;
-      m.path.push_back(lifted(p, m.path_width + 0.15));
-    }
-    return m;
-  }
-
   VideoStyle style_;
-  MarkerGeometry geometry_;
   std::unique_ptr<Renderer> renderer_;
   cv::Mat picture_;  // the last view without the HUD
   HudInfo hud_;
 };
 
-// Runs one episode, handing each painted frame to `sink`; the last frame carries the outcome.
+// One video's progress on stderr in `offroad eval`'s style: a line at each tenth of the route's time
+// limit, which bounds the episode, so a long render is never silent and a log gets at most nine
+// lines per video (the outcome is the caller's own line).
+class RenderProgress {
+ public:
+  RenderProgress(bool enabled, std::string what, double time_limit)
+      : enabled_(enabled), what_(std::move(what)), limit_(time_limit), start_(std::chrono::steady_clock::now()) {}
+
+  void frame(double time) {
+    ++frames_;
+    if (!enabled_ || !(limit_ > 0) || !(time > 0)) return;
+    // steps accumulate 0.1 s in floating point: 2.9999999 s of 30 is a tenth
+    const int tenth = static_cast<int>(std::floor(10.0 * time / limit_ + 1e-6));
+    if (tenth <= reported_ || tenth >= 10) return;
+    reported_ = tenth;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    std::fprintf(stderr, "[%d%%] %s: %.1f of %.0f s simulated, %d frames  eta %.0fs\n", 10 * tenth, what_.c_str(),
+                 time, limit_, frames_, elapsed / time * (limit_ - time));
+  }
+
+ private:
+  bool enabled_;
+  std::string what_;
+  double limit_;
+  std::chrono::steady_clock::time_point start_;
+  int frames_ = 0, reported_ = 0;
+};
+
+std::string episode_label(const std::string& controller, const Route& route, uint64_t seed) {
+  return controller + " " + route.id + " seed " + std::to_string(seed);
+}
+
+// Runs one episode, handing each painted frame and its simulated time to `sink`; the last frame
+// carries the outcome.
 EpisodeRecord paint_episode(const Route& route, const std::string& suite, const std::string& controller_name,
                             const nlohmann::json& controller_config, uint64_t seed, const EpisodeOptions& options,
                             const VideoStyle& style, const ControllerRegistry& registry,
-                            const std::function<void(cv::Mat)>& sink) {
+                            const std::function<void(cv::Mat, double)>& sink) {
   std::shared_ptr<Controller> controller = registry.create(controller_name, controller_config);
   auto terrain = std::make_shared<const Terrain>(generate_terrain(route.terrain));
   EpisodePainter painter(style);
   auto observer = [&](const World& world, const Observation& observation, const Action& action,
-                      const Controller& c) { sink(painter.paint(world, observation, action, c)); };
+                      const Controller& c) { sink(painter.paint(world, observation, action, c), world.time()); };
   EpisodeRecord record = run_episode(route, terrain, controller, seed, options, observer);
   record.suite = suite;
   if (!painter.painted()) {
@@ -154,7 +207,7 @@ EpisodeRecord paint_episode(const Route& route, const std::string& suite, const 
     world.reset(seed);
     painter.paint(world, Observation{}, Action{}, *controller);
   }
-  sink(painter.final_frame(record));
+  sink(painter.final_frame(record), record.duration_s);
   return record;
 }
 
@@ -237,11 +290,15 @@ EpisodeRecord render_episode_video(const VideoConfig& config, const ControllerRe
   registry.create(config.controller, config.controller_config);  // bad input fails before any file
   const double fps = 1.0 / config.episode.world.control_dt;
   VideoWriter writer(config.out, config.style.width, config.style.height, fps);
+  RenderProgress progress(config.progress, episode_label(config.controller, config.route, config.seed),
+                          config.route.time_limit_s);
   cv::Mat last;
   EpisodeRecord record = paint_episode(config.route, config.suite, config.controller, config.controller_config,
-                                       config.seed, config.episode, config.style, registry, [&](cv::Mat frame) {
+                                       config.seed, config.episode, config.style, registry,
+                                       [&](cv::Mat frame, double time) {
                                          writer.write(frame);
                                          last = std::move(frame);
+                                         progress.frame(time);
                                        });
   for (int i = 1; i < hold_frames(fps); ++i) writer.write(last);
   writer.close();
@@ -264,10 +321,15 @@ std::vector<EpisodeRecord> render_comparison_video(const VideoConfig& config, co
   ThreadPool pool(3);  // two episodes and the compositor, all at once
   pool.parallel_for(3, [&](size_t index, int) {
     if (index < 2) {
+      RenderProgress progress(config.progress, episode_label(sides[index].name, config.route, config.seed),
+                              config.route.time_limit_s);
       try {
         records[index] = paint_episode(config.route, config.suite, sides[index].name, sides[index].config,
                                        config.seed, config.episode, config.style, registry,
-                                       [&](cv::Mat frame) { queues[index].push(std::move(frame)); });
+                                       [&](cv::Mat frame, double time) {
+                                         queues[index].push(std::move(frame));
+                                         progress.frame(time);
+                                       });
       } catch (...) {
         queues[index].finish();
         throw;
@@ -316,6 +378,9 @@ std::vector<fs::path> render_evaluation_videos(const EvalConfig& config, const E
   std::vector<fs::path> files(chosen.size());
   nlohmann::json index = nlohmann::json::array();
   std::vector<nlohmann::json> entries(chosen.size());
+  std::mutex mutex;
+  size_t finished = 0;
+  const auto start = std::chrono::steady_clock::now();
   ThreadPool pool(std::max(1, config.jobs));
   pool.parallel_for(chosen.size(), [&](size_t i, int) {
     const EpisodeRecord& evaluated = *chosen[i];
@@ -328,6 +393,8 @@ std::vector<fs::path> render_evaluation_videos(const EvalConfig& config, const E
     video.style = style;
     video.episode = config.episode;
     video.out = dir / (file_safe(evaluated.route) + "-seed" + std::to_string(evaluated.seed) + ".mp4");
+    // a line per finished video, as the evaluation gives per episode: several render at once
+    video.progress = false;
     const EpisodeRecord again = render_episode_video(video, registry);
     // the same seed gives the same episode unless the controller depends on wall-clock time
     if (again.outcome != evaluated.outcome)
@@ -341,6 +408,13 @@ std::vector<fs::path> render_evaluation_videos(const EvalConfig& config, const E
                   {"outcome", outcome_name(evaluated.outcome)},
                   {"video_outcome", outcome_name(again.outcome)},
                   {"completion", evaluated.completion}};
+    if (!config.progress) return;
+    std::lock_guard lock(mutex);
+    ++finished;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::fprintf(stderr, "[%zu/%zu] video %s: %s (completion %.2f) -> %s  eta %.0fs\n", finished, chosen.size(),
+                 episode_label(config.controller, video.route, video.seed).c_str(), outcome_name(again.outcome),
+                 again.completion, video.out.string().c_str(), elapsed / finished * (chosen.size() - finished));
   });
   for (auto& e : entries) index.push_back(std::move(e));
   write_file_atomic(dir / "videos.json", nlohmann::json{{"controller", config.controller},

@@ -12,6 +12,8 @@
 #include "harness/episode.h"
 #include "harness/evaluation.h"
 #include "offroad/registry.h"
+#include "render/renderer.h"
+#include "render/video.h"
 
 namespace offroad {
 
@@ -27,6 +29,13 @@ struct VideoStyle {
   std::string inset = "auto";
 };
 
+/// What of `plan` a frame of `view` draws: the waypoints within reach that lie ahead of the vehicle
+/// (passed ones are left out), sized to read at their distance, and the predicted path from the
+/// vehicle, each point lifted above the ground.
+SceneMarkers plan_markers(const World& world, const PlanView& plan, const std::string& view);
+/// The HUD of the step `world` just took with `action`; its completion is the episode's metric.
+HudInfo hud_info(const World& world, const Action& action, const Controller& controller);
+
 /// The views VideoStyle::view accepts.
 const std::vector<std::string>& video_views();
 /// Throws InputError naming the bad field (view, inset, size) of `style`.
@@ -41,6 +50,8 @@ struct VideoConfig {
   std::filesystem::path out;
   VideoStyle style;
   EpisodeOptions episode;
+  /// Progress lines on stderr, at each tenth of the route's time limit (the episode's longest).
+  bool progress = true;
 };
 
 /// Runs the episode and writes the video; returns the episode's record.

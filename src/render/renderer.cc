@@ -292,11 +292,11 @@ void add_markers(mjvScene& scene, const SceneMarkers& markers) {
     g->emission = kMarkerEmission;
     g->specular = 0.2f;
   };
-  const mjtNum radius[3] = {markers.waypoint_radius, markers.waypoint_radius, markers.waypoint_radius};
-  for (const auto& p : markers.waypoints) {
+  for (const auto& w : markers.waypoints) {
     mjvGeom* g = next();
     if (!g) return;
-    const mjtNum pos[3] = {p.x, p.y, p.z};
+    const mjtNum radius[3] = {w.radius, w.radius, w.radius};
+    const mjtNum pos[3] = {w.centre.x, w.centre.y, w.centre.z};
     mjv_initGeom(g, mjGEOM_SPHERE, radius, pos, nullptr, kWaypointRgba);
     decorate(g);
   }
@@ -310,6 +310,35 @@ void add_markers(mjvScene& scene, const SceneMarkers& markers) {
     mjv_makeConnector(g, mjGEOM_CAPSULE, markers.path_width, a.x, a.y, a.z, b.x, b.y, b.z);
     decorate(g);
   }
+}
+
+// The top view's light, whatever the model's: seen from straight above, the model's near-overhead
+// sun and the camera's headlight light every slope alike, and 1-2 m ditches vanish into the ground's
+// texture. One low sun from the north-west (the cartographic hillshade convention: slopes facing the
+// top-left of the picture lit, those facing away dark) over an even ambient light shades the relief.
+constexpr double kHillshadeAzimuthDeg = 315.0;  // where the light comes from, clockwise from north
+constexpr double kHillshadeElevationDeg = 35.0;
+constexpr float kHillshadeAmbient = 0.45f;
+constexpr float kHillshadeDiffuse = 0.8f;
+
+void light_as_hillshade(mjvScene& scene) {
+  const double azimuth = kHillshadeAzimuthDeg * M_PI / 180.0;
+  const double elevation = kHillshadeElevationDeg * M_PI / 180.0;
+  mjvLight sun{};
+  // the direction the light travels: away from the sun
+  sun.dir[0] = static_cast<float>(-std::sin(azimuth) * std::cos(elevation));
+  sun.dir[1] = static_cast<float>(-std::cos(azimuth) * std::cos(elevation));
+  sun.dir[2] = static_cast<float>(-std::sin(elevation));
+  sun.attenuation[0] = 1.0f;
+  sun.cutoff = 180.0f;
+  for (int k = 0; k < 3; ++k) {
+    sun.ambient[k] = kHillshadeAmbient;
+    sun.diffuse[k] = kHillshadeDiffuse;
+    sun.specular[k] = 0.05f;
+  }
+  sun.directional = 1;
+  scene.lights[0] = sun;
+  scene.nlight = 1;
 }
 
 }  // namespace
@@ -649,9 +678,12 @@ cv::Mat Renderer::frame(const mjData* data, int width, int height, const std::st
     throw InputError("camera '" + camera +
                      "' is neither in the model nor one of the video views 'chase', 'top'");
   }
-  mjv_updateScene(r.model, const_cast<mjData*>(data), &r.video_option, nullptr, &view, mjCAT_ALL,
-                  &r.scene);
+  // the student's camera sits above the bonnet: drawn from there, the car's own body would fill the
+  // bottom of the picture, which the observations never show
+  const mjvOption& option = camera == "onboard" ? r.observation_option : r.video_option;
+  mjv_updateScene(r.model, const_cast<mjData*>(data), &option, nullptr, &view, mjCAT_ALL, &r.scene);
   for (int k = 0; k < mjNRNDFLAG; ++k) r.scene.flags[k] = r.video_flags[k];
+  if (camera == "top") light_as_hillshade(r.scene);
   cull_to_frustum(r.scene, static_cast<double>(width) / height, kShadowMargin);
   if (markers) add_markers(r.scene, *markers);
 

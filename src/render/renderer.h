@@ -30,10 +30,13 @@ struct SceneMarkers {
   struct Point {
     double x = 0, y = 0, z = 0;
   };
-  std::vector<Point> waypoints;   ///< drawn as spheres
-  std::vector<Point> path;        ///< a polyline drawn as a chain of thin capsules
-  double waypoint_radius = 0.45;  ///< metres
-  double path_width = 0.12;       ///< capsule radius, metres
+  struct Waypoint {
+    Point centre;
+    double radius = 0.45;  ///< metres
+  };
+  std::vector<Waypoint> waypoints;  ///< drawn as spheres
+  std::vector<Point> path;          ///< a polyline drawn as a chain of thin capsules
+  double path_width = 0.12;         ///< capsule radius, metres
   /// At most this many marker geoms fit in one frame; further waypoints and segments are dropped.
   static constexpr int kCapacity = 512;
 };
@@ -58,6 +61,8 @@ class Renderer {
 
   /// A BGR 8-bit frame for video from the named camera ("chase", "onboard", or "top"), with
   /// `markers` (if given) drawn into the scene: lit and shadowed like the model, never culled.
+  /// "onboard" draws what the observations from that camera draw (not the vehicle's own body);
+  /// "top" is lit as a hillshade map (one low sun from the north-west) so relief reads from above.
   cv::Mat frame(const mjData* data, int width, int height, const std::string& camera,
                 const SceneMarkers* markers = nullptr);
 

@@ -300,32 +300,39 @@ void draw_hud(cv::Mat& frame, const HudInfo& info) {
   centred_bar(frame, cv::Rect(bar_x, panel.y + px(95), bar_w, px(9)), info.throttle,
               /*positive_left=*/false, kGreen, kRed);
 
-  // route progress, along the bottom
-  const double progress = std::clamp(info.progress, 0.0, 1.0);
+  // completion, along the bottom
+  const double completion = std::clamp(info.completion, 0.0, 1.0);
   const cv::Rect track(px(14), frame.rows - px(26), frame.cols - px(28), px(14));
   shade(frame, cv::Rect(track.x - px(4), track.y - px(4), track.width + px(8), track.height + px(8)),
         kPanel, 0.55);
   shade(frame, track, cv::Scalar(80, 80, 80), 0.7);
-  const int filled = static_cast<int>(std::lround(progress * track.width));
+  const int filled = static_cast<int>(std::lround(completion * track.width));
   if (filled > 0) cv::rectangle(frame, cv::Rect(track.x, track.y, filled, track.height), kAccent, cv::FILLED);
-  const std::string label = "route " + fixed(100.0 * progress, 0) + "%";
-  text(frame, label, {track.x + px(6), track.y + track.height - px(3)}, 0.40 * s, kWhite, thin);
+  text(frame, completion_text(info.completion), {track.x + px(6), track.y + track.height - px(3)}, 0.40 * s,
+       kWhite, thin);
 
-  // outcome banner, centred
+  // Outcome banner, centred just above the completion bar. Every view keeps the car in the middle
+  // band of the picture (the chase camera rides 9 m behind and above it, the top view is centred on
+  // it), where a centred banner hid the car at the moment it failed; the bottom band shows only the
+  // ground the car has left behind.
   if (!info.outcome.empty()) {
-    const double scale = 1.1 * s;
-    const int thick = std::max(2, px(2.4));
+    const double scale = 0.9 * s;
+    const int thick = std::max(2, px(2.0));
+    const int pad = px(9);
     int baseline = 0;
     const std::string banner = fit(info.outcome, scale, thick, frame.cols - px(60));
     const cv::Size size = cv::getTextSize(banner, kFont, scale, thick, &baseline);
-    const cv::Rect box((frame.cols - size.width) / 2 - px(18), frame.rows / 2 - size.height - px(16),
-                       size.width + px(36), size.height + px(32));
+    const int bottom = track.y - px(12);
+    const cv::Rect box((frame.cols - size.width) / 2 - 2 * pad, bottom - size.height - 2 * pad,
+                       size.width + 4 * pad, size.height + 2 * pad);
     const cv::Scalar colour = is_good_outcome(info.outcome) ? kGreen : kRed;
     shade(frame, box, kPanel, 0.7);
     cv::rectangle(frame, box, colour, std::max(1, px(2)), cv::LINE_AA);
-    text(frame, banner, {(frame.cols - size.width) / 2, frame.rows / 2}, scale, colour, thick);
+    text(frame, banner, {(frame.cols - size.width) / 2, bottom - pad}, scale, colour, thick);
   }
 }
+
+std::string completion_text(double completion) { return "completion " + fixed(completion, 2); }
 
 void draw_inset(cv::Mat& frame, const cv::Mat& inset, double fraction) {
   if (frame.empty() || frame.type() != CV_8UC3)

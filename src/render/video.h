@@ -35,7 +35,7 @@ class VideoWriter {
 /// What the HUD shows.
 struct HudInfo {
   double time = 0, speed = 0, steer = 0, throttle = 0;
-  double progress = 0;           ///< fraction of the route, [0, 1]
+  double completion = 0;         ///< the episode's completion metric so far (EpisodeRecord::completion)
   std::string controller;
   std::string route;
   std::string outcome;           ///< empty while running
@@ -43,6 +43,9 @@ struct HudInfo {
 
 /// Draws the HUD onto a frame in place.
 void draw_hud(cv::Mat& frame, const HudInfo& info);
+/// The HUD's label of the completion bar, formatted as `offroad eval` and `render` print the
+/// record's completion: "completion 0.98".
+std::string completion_text(double completion);
 /// Pastes `inset` (any size, resized to `fraction` of the frame width) into the frame's top-right corner.
 /// Grey insets are converted to BGR; small insets are enlarged with nearest-neighbour sampling.
 void draw_inset(cv::Mat& frame, const cv::Mat& inset, double fraction = 0.3);

@@ -124,7 +124,7 @@ TEST(VideoWriter, RenderedChaseVideoWithHudAndInset) {
       HudInfo hud;
       hud.time = data->time;
       hud.speed = 8.0;
-      hud.progress = i / double(kFrames - 1);
+      hud.completion = i / double(kFrames - 1);
       hud.controller = "pid";
       hud.route = "test-route";
       draw_hud(frame, hud);
@@ -147,7 +147,7 @@ TEST(Hud, DrawsPanelBarsAndBannerInPlace) {
   info.speed = 4.2;
   info.steer = 0.5;
   info.throttle = -0.6;
-  info.progress = 0.5;
+  info.completion = 0.5;
   info.controller = "tadpo-student";
   info.route = "hybrid-07";
   cv::Mat running = plain.clone();
@@ -155,15 +155,16 @@ TEST(Hud, DrawsPanelBarsAndBannerInPlace) {
   // the status panel darkens the top-left corner, the picture's middle stays untouched
   EXPECT_LT(cv::mean(running(cv::Rect(20, 20, 40, 40)))[0], 150);
   EXPECT_EQ(cv::norm(running(cv::Rect(260, 120, 120, 60)), plain(cv::Rect(260, 120, 120, 60)), cv::NORM_L1), 0);
-  // the progress bar is filled on the left half and not on the right
+  // the completion bar is filled on the left half and not on the right
   const cv::Vec3b filled = running.at<cv::Vec3b>(360 - 14, 200);
   const cv::Vec3b empty = running.at<cv::Vec3b>(360 - 14, 500);
   EXPECT_NE(filled, empty);
-  // an outcome adds a banner across the middle
+  // an outcome adds a banner just above the bar, where it hides no car: the middle stays untouched
   info.outcome = "success";
   cv::Mat finished = plain.clone();
   draw_hud(finished, info);
-  EXPECT_GT(cv::norm(finished(cv::Rect(260, 140, 120, 40)), plain(cv::Rect(260, 140, 120, 40)), cv::NORM_L1), 0);
+  EXPECT_GT(cv::norm(finished(cv::Rect(260, 290, 120, 25)), plain(cv::Rect(260, 290, 120, 25)), cv::NORM_L1), 0);
+  EXPECT_EQ(cv::norm(finished(cv::Rect(260, 120, 120, 60)), plain(cv::Rect(260, 120, 120, 60)), cv::NORM_L1), 0);
   cv::Mat grey(10, 10, CV_8UC1);
   EXPECT_THROW(draw_hud(grey, info), InputError);
 }
