@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "offroad/error.h"
@@ -33,6 +34,61 @@ size_t too_deep_at(const std::string& text) {
     }
   }
   return std::string::npos;
+}
+
+// nlohmann::json keeps the last of repeated keys without a word, so a typo'd copy of a field would
+// silently override the intended one. The text is valid JSON by the time this runs (it is called
+// after the parser accepted it), so a plain token walk is enough: strings, and brackets, colons and
+// commas outside strings, up to a NUL byte (where nlohmann's lexer ends the input too). Returns "" or
+// "<path>: duplicate key ..." with both lines.
+std::string duplicate_key(const std::string& text) {
+  struct Frame {
+    bool object = false;
+    std::string path;
+    std::map<std::string, int> keys;  // key -> line
+    std::string key;                  // the current member's key
+    size_t index = 0;                 // the current element's index
+    bool expect_key = false;
+  };
+  const auto child_path = [](const Frame& f) {
+    if (!f.object) return f.path + "[" + std::to_string(f.index) + "]";
+    return f.path.empty() ? f.key : f.path + "." + f.key;
+  };
+  std::vector<Frame> stack;
+  int line = 1;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\0') break;
+    if (c == '\n') {
+      ++line;
+    } else if (c == '"') {
+      const size_t begin = i;
+      bool escaped = false;
+      for (++i; i < text.size() && text[i] != '"'; ++i)
+        if (text[i] == '\\') escaped = true, ++i;
+      if (stack.empty() || !stack.back().object || !stack.back().expect_key) continue;
+      Frame& f = stack.back();
+      const std::string token = text.substr(begin, i - begin + 1);
+      f.key = escaped ? nlohmann::json::parse(token).get<std::string>() : token.substr(1, token.size() - 2);
+      f.expect_key = false;
+      const auto [it, fresh] = f.keys.emplace(f.key, line);
+      if (!fresh)
+        return (f.path.empty() ? "" : f.path + ": ") + "duplicate key " + nlohmann::json(f.key).dump() + " on line " +
+               std::to_string(line) + " (first on line " + std::to_string(it->second) + ")";
+    } else if (c == '{' || c == '[') {
+      Frame f;
+      f.object = c == '{';
+      f.expect_key = f.object;
+      if (!stack.empty()) f.path = child_path(stack.back());
+      stack.push_back(std::move(f));
+    } else if ((c == '}' || c == ']') && !stack.empty()) {
+      stack.pop_back();
+    } else if (c == ',' && !stack.empty()) {
+      ++stack.back().index;
+      stack.back().expect_key = stack.back().object;
+    }
+  }
+  return "";
 }
 
 std::string describe(const nlohmann::json& v) {
@@ -170,6 +226,7 @@ JsonDocument JsonDocument::parse(const std::string& text, const std::string& nam
     // the parser's other complaint: a number beyond double range (out_of_range 406, e.g. 1e999)
     throw InputError(name + ": invalid JSON: " + std::string(e.what()).substr(std::string(e.what()).find(']') + 2));
   }
+  if (const std::string duplicate = duplicate_key(text); !duplicate.empty()) throw InputError(name + ": " + duplicate);
   return doc;
 }
 

@@ -63,8 +63,9 @@ class JsonField {
   std::string path_;
 };
 
-/// A parsed JSON file. Throws InputError naming the file on a missing file, a syntax error or nesting
-/// deeper than 256 levels (which recursive copies and dumps of the value could not survive).
+/// A parsed JSON file. Throws InputError naming the file on a missing file, a syntax error, nesting
+/// deeper than 256 levels (which recursive copies and dumps of the value could not survive) or a key
+/// repeated within one object (naming the key, the object's path and both lines).
 class JsonDocument {
  public:
   static JsonDocument load(const std::filesystem::path& file);

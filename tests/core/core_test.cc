@@ -106,6 +106,29 @@ TEST(JsonReader, ErrorsNameFileAndField) {
   EXPECT_THROW(num.root().expect_only({"w"}), InputError);
 }
 
+// nlohmann::json alone keeps the last of two equal keys, so a pasted copy of a field would win silently.
+TEST(JsonReader, RejectsDuplicateKeysNamingKeyPathAndLines) {
+  const auto error_of = [](const std::string& text) {
+    try {
+      JsonDocument::parse(text, "dup.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no InputError)");
+  };
+  EXPECT_EQ(error_of("{\"a\": 1,\n \"a\": 2}"), "dup.json: duplicate key \"a\" on line 2 (first on line 1)");
+  EXPECT_EQ(error_of(R"({"routes": [{"goal": {}}, {"goal": {"x": 1, "y": 2, "x": 3}}]})"),
+            "dup.json: routes[1].goal: duplicate key \"x\" on line 1 (first on line 1)");
+  // an escaped spelling is the same key once decoded
+  EXPECT_EQ(error_of(R"({"ab": 1, "a\u0062": 2})"), "dup.json: duplicate key \"ab\" on line 1 (first on line 1)");
+  // nlohmann's lexer ends the input at a NUL byte; what follows it is not looked at (found by test_fuzz)
+  const char after_nul[] = "{\"a\": 1}\0]]}, \"a\": 2}";
+  EXPECT_EQ(JsonDocument::parse(std::string(after_nul, sizeof after_nul - 1), "nul.json").json(),
+            nlohmann::json({{"a", 1}}));
+  // equal keys in different objects, and keys that only appear as string values, are fine
+  EXPECT_NO_THROW(JsonDocument::parse(R"({"a": {"x": 1}, "b": {"x": "a"}, "c": ["a", "a"], "d": "{\"a\": 1, \"a\": 2}"})", "ok.json"));
+}
+
 TEST(Parameters, RejectsUnknownWrongTypeAndOutOfRange) {
   Parameters p;
   p.number("gain", 1.0, 0.0, 10.0, "a gain").integer("samples", 64, 1, 100000, "n").boolean("flag", false, "f");
