@@ -235,6 +235,8 @@ std::optional<Route> random_route(const RoutePlanner& planner, Rng& rng) {
     const double distance = rng.uniform(0.9 * o.min_length_m, 0.8 * o.max_length_m);
     const Vec2 goal = snap(start + distance * Vec2{std::cos(heading), std::sin(heading)});
     if (!inside(start) || !inside(goal)) continue;
+    // a start already within the goal radius is refused on load (an instant success)
+    if ((goal - start).norm() <= o.goal_radius_m) continue;
     if (!meets_challenge(map, start, goal, o)) continue;
     ++attempts;
     const auto path = planner.plan(start, goal);

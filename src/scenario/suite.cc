@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <set>
 
 #include "core/json_reader.h"
@@ -39,6 +40,8 @@ Vec2 point(const JsonField& f, double half) {
   return {f.at(0).number(-half, half), f.at(1).number(-half, half)};
 }
 
+std::string number(double v, int decimals);
+
 Route parse_route(const JsonField& r, const std::vector<std::string>& presets) {
   r.expect_only({"id", "category", "terrain", "start", "goal", "goal_radius", "time_limit_s", "length_m", "reference_path"});
   Route route;
@@ -68,7 +71,7 @@ Route parse_route(const JsonField& r, const std::vector<std::string>& presets) {
   g.expect_only({"x", "y"});
   route.goal = {g["x"].number(-half, half), g["y"].number(-half, half)};
   route.goal_radius = r["goal_radius"].number(0.5, 100.0);
-  route.time_limit_s = r["time_limit_s"].number(1.0, 7200.0);
+  route.time_limit_s = r["time_limit_s"].number(1.0, kMaxRouteTimeLimit);
 
   const JsonField path = r["reference_path"];
   const size_t n = path.size();
@@ -78,6 +81,14 @@ Route parse_route(const JsonField& r, const std::vector<std::string>& presets) {
     path.at(0).fail("the path must begin at start");
   if ((route.reference_path.back() - route.goal).norm() > route.goal_radius)
     path.at(n - 1).fail("the path must end within goal_radius of goal");
+  // an episode succeeds once the vehicle is within goal_radius, so such a route would count as an
+  // instant success and measure nothing
+  const double start_to_goal = (route.goal - route.start.position()).norm();
+  if (start_to_goal <= route.goal_radius)
+    g.fail("the start is " + number(start_to_goal, 2) + " m from the goal, within goal_radius " +
+           number(route.goal_radius, 2) + " m");
+  if (route.length() < kMinRouteLength)
+    path.fail("is " + number(route.length(), 2) + " m long; a route needs at least " + number(kMinRouteLength, 0) + " m");
 
   const JsonField length = r["length_m"];
   const double stated = length.number(0.0, 1e5), actual = route.length();
@@ -121,14 +132,19 @@ RouteChallenge challenge(const JsonField& f) {
   f.fail("unknown challenge \"" + c + "\" (known: none, obstacles, slopes, any)");
 }
 
+// A suite is found as scenarios/<name>.json, next to generator.json
+bool usable_suite_name(const std::string& name) {
+  return !name.empty() && name != "generator" && name.find_first_of("/\\.") == std::string::npos;
+}
+
 struct GeneratorSpec {
   JsonDocument doc;
   RouteOptions options;
   std::vector<SuiteSpec> suites;
 };
 
-GeneratorSpec load_generator() {
-  GeneratorSpec g{JsonDocument::load(data_path("scenarios/generator.json")), {}, {}};
+GeneratorSpec load_generator(const fs::path& file = {}) {
+  GeneratorSpec g{JsonDocument::load(file.empty() ? data_path("scenarios/generator.json") : file), {}, {}};
   const JsonField root = g.doc.root();
   root.expect_only({"description", "routes", "suites"});
   const JsonField r = root["routes"];
@@ -138,7 +154,7 @@ GeneratorSpec load_generator() {
   RouteOptions& o = g.options;
   const JsonField len = r["length_m"];
   if (!len.is_array() || len.size() != 2) len.fail("expected [min, max]");
-  o.min_length_m = len.at(0).number(10.0, 5000.0);
+  o.min_length_m = len.at(0).number(kMinRouteLength, 5000.0);
   o.max_length_m = len.at(1).number(o.min_length_m, 5000.0);
   o.goal_radius_m = r["goal_radius_m"].number(0.5, 100.0);
   o.time_base_s = r["time_base_s"].number(0.0, 3600.0);
@@ -157,11 +173,10 @@ GeneratorSpec load_generator() {
   for (size_t i = 0; i < suites.size(); ++i) {
     const JsonField s = suites.at(i);
     s.expect_only({"name", "category", "count", "first_seed", "max_terrains_per_route", "terrains"});
-    SuiteSpec spec{s["name"].string(), category(s["category"]), static_cast<int>(s["count"].integer(1, 100000)),
+    SuiteSpec spec{s["name"].string(), category(s["category"]), static_cast<int>(s["count"].integer(1, kMaxSuiteRoutes)),
                    s["first_seed"].unsigned_integer(), static_cast<int>(s.integer_or("max_terrains_per_route", 20, 1, 100000)),
                    {}, s.file() + ": " + s.path()};
-    if (spec.name.empty() || spec.name == "generator" || spec.name.find_first_of("/\\.") != std::string::npos)
-      s["name"].fail("not a usable suite name");
+    if (!usable_suite_name(spec.name)) s["name"].fail("not a usable suite name");
     if (!names.insert(spec.name).second) s["name"].fail("duplicate suite name \"" + spec.name + "\"");
     const JsonField t = s["terrains"];
     if (t.size() == 0) t.fail("needs at least one terrain");
@@ -181,6 +196,11 @@ GeneratorSpec load_generator() {
 Suite build_suite(const SuiteSpec& spec, const RouteOptions& base, int max_routes) {
   Suite suite{spec.name, spec.category, {}};
   const int count = max_routes >= 0 ? std::min(max_routes, spec.count) : spec.count;
+  // the seeds a suite may use, counted up without wrapping past 2^64 - 1 back to terrains already used
+  const uint64_t seeds = static_cast<uint64_t>(spec.count) * static_cast<uint64_t>(spec.max_terrains_per_route);
+  if (spec.first_seed > std::numeric_limits<uint64_t>::max() - (seeds - 1))
+    throw InputError(spec.where + ": first seed " + std::to_string(spec.first_seed) + " + " + std::to_string(seeds) +
+                     " terrain seeds (count x max_terrains_per_route) would pass 2^64 - 1");
   // one fresh terrain per route; a terrain that yields no acceptable route is skipped, and the
   // next seed tried, so the result depends only on the spec
   uint64_t seed = spec.first_seed;
@@ -198,9 +218,8 @@ Suite build_suite(const SuiteSpec& spec, const RouteOptions& base, int max_route
       throw InputError(spec.where + ": no feasible route " + std::to_string(i) + " on " +
                        std::to_string(spec.max_terrains_per_route) + " consecutive \"" + choice.preset +
                        "\" terrains; relax the route options");
-    char id[64];
-    std::snprintf(id, sizeof id, "%s-%02d", spec.name.c_str(), i + 1);
-    route->id = id;
+    // <name>-01, <name>-02, ... (at least two digits) however long the name
+    route->id = spec.name + (i + 1 < 10 ? "-0" : "-") + std::to_string(i + 1);
     route->category = spec.category;
     suite.routes.push_back(std::move(*route));
   }
@@ -251,11 +270,11 @@ Suite parse_suite(const std::string& text, const std::string& name) {
   return suite_from_document(JsonDocument::parse(text, name));
 }
 
-std::string suite_to_json(const Suite& suite) {
+std::string suite_to_json(const Suite& suite, const std::string& generator) {
   std::string out = "{\n";
   out += "  \"name\": " + quoted(suite.name) + ",\n";
   out += "  \"category\": " + quoted(suite.category) + ",\n";
-  out += "  \"generator\": \"scenarios/generator.json\",\n";
+  out += "  \"generator\": " + quoted(generator) + ",\n";
   out += "  \"routes\": [\n";
   for (size_t i = 0; i < suite.routes.size(); ++i) {
     const Route& r = suite.routes[i];
@@ -292,16 +311,42 @@ Suite generate_suite(const std::string& name, int max_routes) {
   throw InputError(data_path("scenarios/generator.json").string() + ": no suite \"" + name + "\" (known: " + join(names) + ")");
 }
 
-std::vector<fs::path> generate_suites(const fs::path& out_dir) {
-  const GeneratorSpec g = load_generator();
+std::vector<fs::path> generate_suites(const fs::path& out_dir, const fs::path& spec) {
+  const GeneratorSpec g = load_generator(spec);
   const fs::path dir = out_dir.empty() ? data_path("scenarios") : out_dir;
   std::vector<fs::path> written;
   for (const auto& s : g.suites) {
     const fs::path file = dir / (s.name + ".json");
-    write_file_atomic(file, suite_to_json(build_suite(s, g.options, -1)));
+    write_file_atomic(file, suite_to_json(build_suite(s, g.options, -1),
+                                          spec.empty() ? "scenarios/generator.json" : spec.string()));
     written.push_back(file);
   }
   return written;
+}
+
+Suite generate_custom_suite(const SuiteRequest& request) {
+  if (!usable_suite_name(request.name))
+    throw InputError("suite name \"" + request.name + "\": not usable (it must be non-empty, not \"generator\", and "
+                     "without '/', '\\' or '.')");
+  if (request.count < 1 || request.count > kMaxSuiteRoutes)
+    throw InputError("a suite needs 1 to " + std::to_string(kMaxSuiteRoutes) + " routes, not " + std::to_string(request.count));
+  const GeneratorSpec g = load_generator();
+  std::vector<std::string> categories;
+  for (const auto& s : g.suites) {
+    if (s.category != request.category) {
+      categories.push_back(s.category);
+      continue;
+    }
+    SuiteSpec spec = s;
+    spec.name = request.name;
+    spec.count = request.count;
+    spec.first_seed = request.first_seed;
+    spec.where = "suite \"" + request.name + "\" (category " + request.category + ", first seed " +
+                 std::to_string(request.first_seed) + ")";
+    return build_suite(spec, g.options, -1);
+  }
+  throw InputError("category \"" + request.category + "\": " + data_path("scenarios/generator.json").string() +
+                   " has no suite of it (categories: " + join(categories) + ")");
 }
 
 }  // namespace offroad

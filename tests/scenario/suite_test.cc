@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <set>
 
 #include "core/json_reader.h"
@@ -157,6 +158,81 @@ TEST_F(MalformedSuite, ErrorsNameTheFileAndTheField) {
   const std::string syntax = error_of([&] { load_suite(broken.string()); });
   EXPECT_NE(syntax.find("broken.json: invalid JSON"), std::string::npos) << syntax;
   EXPECT_NE(error_of([] { load_suite("no_such_suite"); }).find("suite \"no_such_suite\": no such suite"), std::string::npos);
+}
+
+// A route that starts on its goal, or is a few metres long, would count as an instant success.
+TEST_F(MalformedSuite, RefusesDegenerateRoutes) {
+  const std::string on_goal = load_modified([](auto& j) {
+    auto& r = j["routes"][0];
+    r["goal"] = {{"x", r["start"]["x"]}, {"y", r["start"]["y"]}};
+    r["reference_path"] = {{r["start"]["x"], r["start"]["y"]}, {r["start"]["x"], r["start"]["y"]}};
+    r["length_m"] = 0.0;
+  });
+  EXPECT_NE(on_goal.find("bad.json: routes[0].goal: the start is 0.00 m from the goal, within goal_radius"),
+            std::string::npos) << on_goal;
+  const std::string short_path = load_modified([](auto& j) {
+    auto& r = j["routes"][1];
+    const double x = r["start"]["x"], y = r["start"]["y"];
+    r["goal"] = {{"x", x + 8.0}, {"y", y}};
+    r["goal_radius"] = 0.5;
+    r["reference_path"] = {{x, y}, {x + 8.0, y}};
+    r["length_m"] = 8.0;
+  });
+  EXPECT_NE(short_path.find("bad.json: routes[1].reference_path: is 8.00 m long; a route needs at least 10 m"),
+            std::string::npos) << short_path;
+}
+
+TEST_F(MalformedSuite, RefusesDuplicateKeys) {
+  std::string text = read_file(data_path("scenarios/slopes.json"));
+  const size_t radius = text.find("\"goal_radius\"", text.find("\"id\": \"slopes-02\""));
+  ASSERT_NE(radius, std::string::npos);
+  text.insert(radius, "\"goal_radius\": 50, ");
+  const fs::path file = dir_ / "duplicate.json";
+  write_file_atomic(file, text);
+  const std::string error = error_of([&] { load_suite(file.string()); });
+  EXPECT_NE(error.find("duplicate.json: routes[1]: duplicate key \"goal_radius\""), std::string::npos) << error;
+}
+
+// Load refuses a start within the goal radius, so the generator must never draw one, even when
+// the goal radius is large next to the route lengths.
+TEST(RouteGenerator, NeverStartsWithinTheGoalRadius) {
+  const Terrain terrain = generate_terrain({"flat", 3, nlohmann::json::object()});
+  RouteOptions options;
+  options.min_length_m = 10;
+  options.max_length_m = 60;
+  options.goal_radius_m = 20;
+  const RoutePlanner planner(terrain, options);
+  int routes = 0;
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
+    Rng rng(seed);
+    const auto route = random_route(planner, rng);
+    if (!route) continue;
+    ++routes;
+    EXPECT_GT((route->goal - route->start.position()).norm(), options.goal_radius_m) << "seed " << seed;
+    EXPECT_GE(route->length(), kMinRouteLength);
+  }
+  EXPECT_GT(routes, 0);
+}
+
+// `offroad scenarios generate --category` builds its suite from the bundled suite's spec: the same
+// category and seeds give the bundled routes (ids aside), and other seeds give new terrains.
+TEST(Suites, CustomSuiteFollowsTheBundledSpecOfItsCategory) {
+  const Suite same = generate_custom_suite({"again", "obstacles", 2, 2000});
+  const Suite bundled = load_suite("obstacles");
+  ASSERT_EQ(same.routes.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(same.routes[i].terrain.seed, bundled.routes[i].terrain.seed);
+    EXPECT_EQ(same.routes[i].reference_path, bundled.routes[i].reference_path);
+  }
+  EXPECT_EQ(same.routes[1].id, "again-02");
+  EXPECT_EQ(same.category, "obstacles");
+  const Suite other = generate_custom_suite({"new", "obstacles", 1, 7000});
+  EXPECT_GE(other.routes[0].terrain.seed, 7000u);
+  EXPECT_NE(error_of([] { generate_custom_suite({"x", "moon", 1, 0}); }).find("category \"moon\""), std::string::npos);
+  EXPECT_NE(error_of([] { generate_custom_suite({"a/b", "hybrid", 1, 0}); }).find("suite name \"a/b\""), std::string::npos);
+  EXPECT_NE(error_of([] { generate_custom_suite({"x", "hybrid", 2, std::numeric_limits<uint64_t>::max()}); })
+                .find("would pass 2^64 - 1"),
+            std::string::npos);
 }
 
 TEST(RouteGenerator, RandomRoutesAreSeededAndMeetTheirOptions) {
