@@ -56,4 +56,8 @@ class Parameters {
   nlohmann::json values_ = nlohmann::json::object();
 };
 
+/// One line per declared parameter: name, type, default, allowed values and description, in
+/// columns (what `offroad list --controller NAME` prints).
+std::string describe_parameters(const std::vector<ParameterInfo>& declared);
+
 }  // namespace offroad

@@ -1,4 +1,5 @@
 #include "cli/commands.h"
+#include "cli/numeric_options.h"
 #include "cli/train_command.h"
 
 #include <algorithm>
@@ -94,8 +95,8 @@ void load_plugins(const std::vector<std::string>& files) {
 std::shared_ptr<VideoStyle> add_video_style_options(CLI::App* cmd) {
   auto style = std::make_shared<VideoStyle>();
   cmd->add_option("--view", style->view, "video view: chase, onboard or top");
-  cmd->add_option("--width", style->width, "video width (of each side with --compare)");
-  cmd->add_option("--height", style->height, "video height");
+  add_integer_option(cmd, "--width", style->width, 64, 1280, "video width, even (of each side with --compare)");
+  add_integer_option(cmd, "--height", style->height, 64, 720, "video height, even");
   cmd->add_flag("!--no-plan", style->draw_plan, "do not draw the controller's waypoints and predicted path");
   cmd->add_option("--inset", style->inset,
                   "top-right picture: auto (the controller's camera observation, if any), depth (onboard depth "
@@ -107,25 +108,90 @@ std::shared_ptr<VideoStyle> add_video_style_options(CLI::App* cmd) {
 nlohmann::json parse_config(const std::string& text) {
   if (text.empty()) return nlohmann::json::object();
   const auto first = text.find_first_not_of(" \t\n");
-  if (first != std::string::npos && text[first] == '{') return JsonDocument::parse(text, "--config").json();
-  JsonDocument doc = JsonDocument::load(text);
-  if (!doc.json().is_object()) throw InputError(text + ": a controller config must be a JSON object");
+  // any inline JSON value (not only an object) is parsed, so that "[1,2]" is told what --config
+  // takes rather than that no file of that name exists
+  const bool inline_json = first != std::string::npos && std::string_view("{[\"").find(text[first]) != std::string_view::npos;
+  std::error_code ec;
+  if (!inline_json && !fs::is_regular_file(text, ec))
+    throw InputError("--config " + text + ": expected a JSON object or a file (no such file)");
+  const JsonDocument doc = inline_json ? JsonDocument::parse(text, "--config") : JsonDocument::load(text);
+  if (!doc.json().is_object())
+    throw InputError((inline_json ? std::string("--config") : text) + ": expected a JSON object or a file, got " +
+                     doc.json().type_name());
   return doc.json();
 }
 
-const Route& route_at(const Suite& suite, int index) {
-  if (index < 0 || index >= static_cast<int>(suite.routes.size()))
-    throw InputError("--index " + std::to_string(index) + ": suite \"" + suite.name + "\" has routes 0.." +
-                     std::to_string(static_cast<int>(suite.routes.size()) - 1));
+/// --routes, --repeats, --seed and --jobs, the same on eval and table.
+void add_routes_repeats_seed_jobs(CLI::App* cmd, int& routes, int& repeats, uint64_t& seed, int& jobs,
+                                  const std::string& repeats_help) {
+  add_integer_option(cmd, "--routes", routes, 1, kMaxSuiteRoutes, "only the first N routes of each suite")->default_str("all");
+  add_integer_option(cmd, "--repeats", repeats, 1, 100000, repeats_help);
+  add_seed_option(cmd, "--seed", seed, "first seed K (K + repeats - 1 must fit too)");
+  add_integer_option(cmd, "--jobs", jobs, 1, 4096, "episodes in parallel");
+}
+
+void add_decision_limit_option(CLI::App* cmd, double& limit) {
+  add_real_option(cmd, "--decision-limit", limit, 0.0, 1e6,
+                  "wall-clock seconds a decision may take before its episode ends as controller_timeout (0: none)");
+}
+
+/// --route ID or --index N (counting from 0, so --index 2 is the route with id <suite>-03), on render
+/// and terrain; `index` is -1 when --index was not given.
+void add_route_options(CLI::App* cmd, std::string& id, int& index) {
+  auto* by_id = cmd->add_option("--route", id, "route id, e.g. obstacles-03 (the suite file's \"id\")");
+  add_integer_option(cmd, "--index", index, 0, kMaxSuiteRoutes - 1,
+                     "route position in the suite, counting from 0 (--index 2 is <suite>-03); or give --route")
+      ->default_str("")
+      ->excludes(by_id);
+}
+
+std::string route_ids(const Suite& suite) {
+  const auto& r = suite.routes;
+  if (r.size() <= 10) {
+    std::string ids;
+    for (const auto& route : r) ids += (ids.empty() ? "" : ", ") + route.id;
+    return ids;
+  }
+  return r[0].id + ", " + r[1].id + ", ..., " + r.back().id;
+}
+
+const Route& route_at(const Suite& suite, const std::string& id, int index) {
+  const int n = static_cast<int>(suite.routes.size());
+  if (!id.empty()) {
+    for (const auto& route : suite.routes)
+      if (route.id == id) return route;
+    throw InputError("--route " + id + ": suite \"" + suite.name + "\" has no such route (ids: " + route_ids(suite) + ")");
+  }
+  if (index < 0) throw InputError("give --route ID or --index N (suite \"" + suite.name + "\" ids: " + route_ids(suite) + ")");
+  if (index >= n)
+    throw InputError("--index " + std::to_string(index) + ": suite \"" + suite.name + "\" has " + std::to_string(n) +
+                     " routes, --index 0.." + std::to_string(n - 1) + " (counting from 0: --index 0 is " +
+                     suite.routes[0].id + ")");
   return suite.routes[index];
 }
 
 void add_list(CLI::App& app) {
-  auto* cmd = app.add_subcommand("list", "List controllers, suites and terrain presets");
+  auto* cmd = app.add_subcommand("list", "List controllers, suites and terrain presets, or one controller's parameters");
   auto plugins = add_plugin_option(cmd);
+  auto controller = std::make_shared<std::string>();
+  cmd->add_option("--controller", *controller,
+                  "instead, list this controller's parameters: name, type, default, allowed values, description");
   cmd->callback([=] {
     load_plugins(*plugins);
-    std::printf("controllers:\n");
+    if (!controller->empty()) {
+      const ControllerFactory& f = default_registry().factory(*controller);
+      const auto declared = default_registry().create(f.name)->parameters().declared();
+      std::printf("%s: %s%s\n", f.name.c_str(), f.description.c_str(),
+                  f.origin == "built-in" ? "" : ("  [" + f.origin + "]").c_str());
+      if (declared.empty()) {
+        std::printf("no parameters\n");
+      } else {
+        std::printf("parameters (set with --config '{\"name\": value, ...}'):\n%s",
+                    describe_parameters(declared).c_str());
+      }
+      return;
+    }
+    std::printf("controllers (offroad list --controller NAME shows one's parameters):\n");
     for (const auto& f : default_registry().factories())
       std::printf("  %-16s %s%s\n", f.name.c_str(), f.description.c_str(),
                   f.origin == "built-in" ? "" : ("  [" + f.origin + "]").c_str());
@@ -144,18 +210,12 @@ void add_eval(CLI::App& app) {
   auto cfg = std::make_shared<EvalConfig>();
   auto config_text = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
-  auto seed = std::make_shared<unsigned long long>(0);
+  auto seed = std::make_shared<uint64_t>(0);
   cmd->add_option("--controller", cfg->controller, "controller name (see `offroad list`)")->required();
   cmd->add_option("--suite", cfg->suite, "suite name or suite file")->required();
   cmd->add_option("--config", *config_text, "controller parameters: inline JSON or a JSON file");
-  cmd->add_option("--routes", cfg->routes, "evaluate only the first N routes");
-  cmd->add_option("--repeats", cfg->repeats, "episodes per route (seeds K, K+1, ...)");
-  cmd->add_option("--seed", *seed, "first seed K");
-  cmd->add_option("--jobs", cfg->jobs, "episodes in parallel");
-  cmd->add_option("--decision-limit", cfg->episode.decision_time_limit_s,
-                  "wall-clock seconds a decision may take before its episode ends as controller_timeout (0: none)")
-      ->check(CLI::Range(0.0, 1e6))
-      ->capture_default_str();
+  add_routes_repeats_seed_jobs(cmd, cfg->routes, cfg->repeats, *seed, cfg->jobs, "episodes per route (seeds K, K+1, ...)");
+  add_decision_limit_option(cmd, cfg->episode.decision_time_limit_s);
   cmd->add_option("--out", *out, "output folder for run.json, episodes.jsonl and summary.json");
   auto resume = std::make_shared<std::string>();
   auto shard = std::make_shared<std::string>();
@@ -174,6 +234,7 @@ void add_eval(CLI::App& app) {
   cmd->callback([=] {
     load_plugins(*plugins);
     cfg->controller_config = parse_config(*config_text);
+    check_seed_span("--seed", *seed, cfg->repeats, "--repeats");
     cfg->seed = *seed;
     cfg->out_dir = *out;
     if (!resume->empty()) {
@@ -210,17 +271,11 @@ void add_eval(CLI::App& app) {
 void add_table(CLI::App& app) {
   auto* cmd = app.add_subcommand("table", "Evaluate the comparison table's rows on the three test suites");
   auto cfg = std::make_shared<TableConfig>();
-  auto seed = std::make_shared<unsigned long long>(0);
+  auto seed = std::make_shared<uint64_t>(0);
   cmd->add_option("--rows", cfg->rows, "row set or comma-separated row names (default: all)");
   cmd->add_option("--rows-file", cfg->rows_file, "extra rows (format of baselines/rows.json), e.g. for plugin controllers");
-  cmd->add_option("--repeats", cfg->repeats, "episodes per route");
-  cmd->add_option("--routes", cfg->routes, "first N routes of each suite (default all)");
-  cmd->add_option("--seed", *seed, "first seed");
-  cmd->add_option("--jobs", cfg->jobs, "episodes in parallel");
-  cmd->add_option("--decision-limit", cfg->decision_time_limit_s,
-                  "wall-clock seconds a decision may take before its episode ends as controller_timeout (0: none)")
-      ->check(CLI::Range(0.0, 1e6))
-      ->capture_default_str();
+  add_routes_repeats_seed_jobs(cmd, cfg->routes, cfg->repeats, *seed, cfg->jobs, "episodes per route");
+  add_decision_limit_option(cmd, cfg->decision_time_limit_s);
   cmd->add_option("--out", cfg->out_dir, "output folder (default results/)");
   cmd->add_option("--name", cfg->name, "base name of the table files (default: table, or the row set, e.g. model_based)");
   auto resume = std::make_shared<std::string>();
@@ -251,6 +306,7 @@ void add_table(CLI::App& app) {
   auto plugins = add_plugin_option(cmd);
   cmd->callback([=] {
     load_plugins(*plugins);
+    check_seed_span("--seed", *seed, cfg->repeats, "--repeats");
     cfg->seed = *seed;
     if (!resume->empty()) {
       cfg->out_dir = resume_folder(*resume, out->count() ? cfg->out_dir.string() : "");
@@ -318,14 +374,15 @@ void add_render(CLI::App& app) {
   auto* cmd = app.add_subcommand("render", "Render an episode (or two controllers side by side) to an H.264 MP4");
   auto cfg = std::make_shared<VideoConfig>();
   auto suite = std::make_shared<std::string>();
-  auto index = std::make_shared<int>(0);
+  auto index = std::make_shared<int>(-1);
+  auto route_id = std::make_shared<std::string>();
   auto config_text = std::make_shared<std::string>();
   auto compare = std::make_shared<std::string>();
   auto compare_configs = std::make_shared<std::vector<std::string>>();
-  auto seed = std::make_shared<unsigned long long>(0);
+  auto seed = std::make_shared<uint64_t>(0);
   auto max_seconds = std::make_shared<double>(0.0);
   cmd->add_option("--suite", *suite, "suite name or file")->required();
-  cmd->add_option("--index", *index, "route index in the suite")->required();
+  add_route_options(cmd, *route_id, *index);
   auto* controller = cmd->add_option("--controller", cfg->controller, "controller name");
   cmd->add_option("--config", *config_text, "controller parameters: inline JSON or a JSON file");
   auto* both = cmd->add_option("--compare", *compare, "A,B: two controllers on the same route, side by side");
@@ -333,8 +390,9 @@ void add_render(CLI::App& app) {
       ->expected(2);
   controller->excludes(both);
   cmd->add_option("--out", cfg->out, "output .mp4 file")->required();
-  cmd->add_option("--seed", *seed, "episode seed");
-  cmd->add_option("--max-seconds", *max_seconds, "end the episode (as a timeout) after this many simulated seconds");
+  add_seed_option(cmd, "--seed", *seed, "episode seed");
+  add_real_option(cmd, "--max-seconds", *max_seconds, 0.0, kMaxRouteTimeLimit,
+                  "end the episode (as a timeout) after this many simulated seconds (0: the route's time limit)");
   auto style = add_video_style_options(cmd);
   auto plugins = add_plugin_option(cmd);
   cmd->callback([=] {
@@ -344,7 +402,7 @@ void add_render(CLI::App& app) {
     cfg->seed = *seed;
     cfg->style = *style;
     const Suite s = load_suite(*suite);
-    cfg->route = route_at(s, *index);
+    cfg->route = route_at(s, *route_id, *index);
     if (*max_seconds > 0) cfg->route.time_limit_s = std::min(cfg->route.time_limit_s, *max_seconds);
     cfg->suite = s.name;
     if (compare->empty()) {
@@ -376,16 +434,17 @@ void add_render(CLI::App& app) {
 void add_terrain(CLI::App& app) {
   auto* cmd = app.add_subcommand("terrain", "Write a top-down picture of a route's terrain");
   auto suite = std::make_shared<std::string>();
-  auto index = std::make_shared<int>(0);
+  auto index = std::make_shared<int>(-1);
+  auto route_id = std::make_shared<std::string>();
   auto png = std::make_shared<std::string>();
   auto scale = std::make_shared<double>(3.0);
   cmd->add_option("--suite", *suite, "suite name or file")->required();
-  cmd->add_option("--index", *index, "route index")->required();
+  add_route_options(cmd, *route_id, *index);
   cmd->add_option("--png", *png, "output PNG file")->required();
-  cmd->add_option("--scale", *scale, "pixels per metre")->check(CLI::Range(0.25, 20.0));
+  add_real_option(cmd, "--scale", *scale, 0.25, 20.0, "pixels per metre");
   cmd->callback([=] {
     const Suite s = load_suite(*suite);
-    const Route& route = route_at(s, *index);
+    const Route& route = route_at(s, *route_id, *index);
     const Terrain terrain = generate_terrain(route.terrain);
     write_terrain_png(terrain, &route, *png, *scale);
     std::printf("wrote %s (%s, preset %s, seed %llu, %zu obstacles, route %.0f m)\n", png->c_str(), route.id.c_str(),
@@ -397,12 +456,51 @@ void add_terrain(CLI::App& app) {
 void add_scenarios(CLI::App& app) {
   auto* cmd = app.add_subcommand("scenarios", "Route suites");
   cmd->require_subcommand(1);
-  auto* gen = cmd->add_subcommand("generate", "Regenerate every suite from scenarios/generator.json");
+  auto* gen = cmd->add_subcommand("generate",
+                                   "Write one new suite (--category, --routes, --first-seed), or every suite of a "
+                                   "generator spec (scenarios/generator.json, or --spec FILE)");
   auto out = std::make_shared<std::string>();
-  gen->add_option("--out", *out, "output folder (default: the data folder's scenarios/)");
+  auto in_place = std::make_shared<bool>(false);
+  auto spec = std::make_shared<std::string>();
+  auto request = std::make_shared<SuiteRequest>();
+  auto* out_option = gen->add_option("--out", *out, "output folder of the suite files");
+  gen->add_flag("--in-place", *in_place, "rewrite the bundled suites in the data folder's scenarios/ instead of --out")
+      ->excludes(out_option);
+  auto* spec_option = gen->add_option("--spec", *spec, "generator spec file in the format of scenarios/generator.json (default: that file)");
+  auto* category = gen->add_option("--category", request->category,
+                                   "write one new suite of this category: slopes, obstacles, hybrid or train (the "
+                                   "route options and terrains of the bundled suite of that category)")
+                       ->excludes(spec_option);
+  auto* count = add_integer_option(gen, "--routes", request->count, 1, kMaxSuiteRoutes, "with --category: how many routes")
+                    ->default_str("")
+                    ->needs(category);
+  auto* first_seed = add_seed_option(gen, "--first-seed", request->first_seed,
+                                     "with --category: the first terrain seed (later routes count up from it)")
+                         ->default_str("")
+                         ->needs(category);
+  gen->add_option("--name", request->name, "with --category: suite name and file name (default: <category>-<first seed>)")
+      ->needs(category);
   gen->callback([=] {
-    const fs::path dir = out->empty() ? data_path("scenarios") : fs::path(*out);
-    for (const auto& f : generate_suites(dir)) std::printf("wrote %s\n", f.string().c_str());
+    // regenerating into the bundled folder by accident would overwrite the benchmark's suites
+    if (out->empty() && !*in_place)
+      throw InputError("scenarios generate: give --out DIR (or --in-place to rewrite the bundled " +
+                       data_path("scenarios").string() + ")");
+    if (category->count() == 0) {
+      const fs::path dir = *in_place ? data_path("scenarios") : fs::path(*out);
+      for (const auto& f : generate_suites(dir, *spec)) std::printf("wrote %s\n", f.string().c_str());
+      return;
+    }
+    if (*in_place) throw InputError("scenarios generate --category writes a new suite: give --out DIR, not --in-place");
+    if (count->count() == 0 || first_seed->count() == 0)
+      throw InputError("scenarios generate --category " + request->category + ": give --routes N and --first-seed S too");
+    if (request->name.empty()) request->name = request->category + "-" + std::to_string(request->first_seed);
+    const Suite suite = generate_custom_suite(*request);
+    const fs::path file = fs::path(*out) / (suite.name + ".json");
+    write_file_atomic(file, suite_to_json(suite, "offroad scenarios generate --category " + request->category +
+                                                     " --routes " + std::to_string(request->count) + " --first-seed " +
+                                                     std::to_string(request->first_seed)));
+    std::printf("wrote %s (%zu %s routes; use it with --suite %s)\n", file.string().c_str(), suite.routes.size(),
+                suite.category.c_str(), file.string().c_str());
   });
 }
 }  // namespace

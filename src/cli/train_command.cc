@@ -1,4 +1,5 @@
 #include "cli/train_command.h"
+#include "cli/numeric_options.h"
 
 #include <cstdio>
 #include <iostream>
@@ -11,12 +12,12 @@ namespace offroad::cli {
 void add_train_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("train", "Train a learned controller (teacher, tadpo, ppo, ppo+bc, bc, dagger, iql, sac or sac+teacher) into baselines/");
   auto options = std::make_shared<learning::TrainOptions>();
-  auto seed = std::make_shared<unsigned long long>(0);
+  auto seed = std::make_shared<uint64_t>(0);
   auto out = std::make_shared<std::string>();
   auto teacher = std::make_shared<std::string>();
   cmd->add_option("method", options->method, "teacher, tadpo, ppo, ppo+bc, bc, dagger, iql, sac or sac+teacher")->required();
-  cmd->add_option("--profile", options->profile, "quick (seconds, for CI) or full (the benchmark's run)");
-  cmd->add_option("--seed", *seed, "training seed S");
+  cmd->add_option("--profile", options->profile, "quick (seconds, for CI) or full (the benchmark's run)")->capture_default_str();
+  add_seed_option(cmd, "--seed", *seed, "training seed S");
   cmd->add_option("--out", *out, "output folder (default baselines/<method>/seed<S>/)");
   cmd->add_option("--teacher", *teacher, "tadpo, ppo+bc, bc, dagger, iql, sac+teacher: teacher checkpoint (default baselines/teacher/seed0/policy.ckpt: every student seed learns from the one bundled teacher)");
   cmd->add_option("--teacher-base", options->teacher_base,

@@ -1,5 +1,6 @@
 #include "offroad/parameters.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -124,6 +125,38 @@ bool Parameters::get_boolean(const std::string& name) const {
 std::string Parameters::get_string(const std::string& name) const {
   info(name);
   return values_.at(name).get<std::string>();
+}
+
+std::string describe_parameters(const std::vector<ParameterInfo>& declared) {
+  static const char* const kTypes[] = {"number", "integer", "boolean", "string"};
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& p : declared) {
+    std::string allowed;
+    switch (p.type) {
+      case ParameterInfo::Type::number:
+      case ParameterInfo::Type::integer:
+        allowed = range_text(p.min, p.max);
+        break;
+      case ParameterInfo::Type::boolean:
+        allowed = "true or false";
+        break;
+      case ParameterInfo::Type::string:
+        for (const auto& c : p.choices) allowed += (allowed.empty() ? "one of " : ", ") + c;
+        if (allowed.empty()) allowed = "any string";
+        break;
+    }
+    rows.push_back({p.name, kTypes[static_cast<int>(p.type)], p.default_value.dump(), allowed, p.description});
+  }
+  std::vector<size_t> width(4, 0);
+  for (const auto& row : rows)
+    for (size_t c = 0; c < width.size(); ++c) width[c] = std::max(width[c], row[c].size());
+  std::string out;
+  for (const auto& row : rows) {
+    std::string line = "  ";
+    for (size_t c = 0; c < width.size(); ++c) line += row[c] + std::string(width[c] - row[c].size() + 2, ' ');
+    out += line + row[4] + "\n";
+  }
+  return out;
 }
 
 }  // namespace offroad
