@@ -8,7 +8,8 @@ foreach(area IN LISTS TEST_AREAS)
       set_target_properties(test_${area} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
       target_link_libraries(test_${area} PRIVATE offroad GTest::gtest_main)
       target_compile_definitions(test_${area} PRIVATE OFFROAD_BINARY="$<TARGET_FILE:offroad_cli>"
-                                 OFFROAD_TEST_TMP="${CMAKE_BINARY_DIR}/test_tmp")
+                                 OFFROAD_TEST_TMP="${CMAKE_BINARY_DIR}/test_tmp"
+                                 OFFROAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
       gtest_discover_tests(test_${area} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} DISCOVERY_TIMEOUT 60
                            PROPERTIES ENVIRONMENT "OFFROAD_DATA_DIR=${PROJECT_SOURCE_DIR}")
     endif()

@@ -1,4 +1,4 @@
-// Behaviour cloning (METHOD.md, "BC"): supervised regression of the student onto the teacher's
+// Behaviour cloning (docs/method.md, "BC"): supervised regression of the student onto the teacher's
 // actions from the teacher buffer (fill_teacher_buffer: the frozen teacher drives while the
 // *student's* observations are recorded). Nothing is learnt from rewards.
 //

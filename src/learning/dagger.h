@@ -1,4 +1,4 @@
-// DAgger (Ross, Gordon & Bagnell 2011; METHOD.md, "DAgger"): the student learns from teacher
+// DAgger (Ross, Gordon & Bagnell 2011; docs/method.md, "DAgger"): the student learns from teacher
 // labels on the states its own behaviour visits, iterated. Iteration i:
 //   1. beta_i = beta0 * beta_decay^i;
 //   2. roll out the mixture policy for steps_per_env steps of every env: at each step and in each

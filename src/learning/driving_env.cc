@@ -183,8 +183,8 @@ EnvStep DrivingEnv::step(const std::vector<float>& action) {
       out.truncated = true;
       break;
     // Stuck (no progress for the World's stuck window) is a failure like a rollover. As a bootstrapped
-    // truncation (session 3's first runs) it cost only the timeout penalty, and a teacher facing a
-    // failure penalty of 15 learned to stop where driving on looked risky: 7 of its 10 test failures.
+    // truncation it would cost only the timeout penalty, and a teacher facing a failure penalty of 15
+    // learns to stop where driving on looks risky (7 of 10 test failures of a teacher trained so).
     case Outcome::stuck:
     default:
       out.reward -= w.failure_penalty;

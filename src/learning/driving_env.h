@@ -1,5 +1,5 @@
 // The driving task as an Env for the learners: a World on a route, a shaped reward, and the two
-// observations METHOD.md defines - the privileged teacher's and the camera student's.
+// observations docs/method.md defines ("Teacher and student") - the privileged teacher's and the camera student's.
 //
 // Reward per control step (coefficients in DrivingRewardConfig, documented in docs/learning.md):
 //   progress_coef * (progress_t - progress_{t-1})        metres along the reference path
@@ -58,8 +58,8 @@ struct DrivingRewardConfig {
   double collision_coef = 1.0;
   double smoothness_coef = 0.05;
   double success_bonus = 5.0;
-  /// Session 2's teacher (penalty 5, no speed cap) drove 9-11 m/s and failed 40% of routes on
-  /// collisions and rollovers: a crash late in a route cost less than the progress speed bought.
+  /// Outweighs what speed buys: trained with 5 and no speed cap, a teacher drives 9-11 m/s and fails
+  /// 40% of routes on collisions and rollovers, since a late crash costs less than the speed gained.
   double failure_penalty = 15.0;
   double timeout_penalty = 2.0;
 };

@@ -1,4 +1,4 @@
-// Implicit Q-learning (Kostrikov, Nair & Levine 2021; METHOD.md, "IQL") on the teacher's data: an
+// Implicit Q-learning (Kostrikov, Nair & Levine 2021; docs/method.md, "IQL") on the teacher's data: an
 // offline RL learner that never queries actions outside the dataset. On a minibatch of teacher
 // transitions (s, a, r, d, s') (TeacherData; d = terminated, truncated episodes bootstrap from
 // their final observation):

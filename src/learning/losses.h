@@ -6,7 +6,7 @@
 //     L_clip = mean(max(-A ratio, -A clip(ratio, 1 - c, 1 + c)))
 //     L_V = 0.5 mean((V - G)^2)   or, clipped, 0.5 mean(max((V - G)^2, (V_old + clip(V - V_old, -c_v, c_v) - G)^2))
 //     loss = L_clip - ent_coef H + vf_coef L_V
-//   TAD (teacher minibatch, METHOD.md):
+//   TAD (teacher minibatch, docs/method.md, "Teacher minibatches: the TAD term"):
 //     rho = exp(log pi(a|s_student) - log mu(a|s_teacher))
 //     D = G - V(s_student)  with V detached;  D_hat = (D - mean(A_teacher)) / (std(D) + 1e-8)
 //     L_TAD = -mean(max(0, D_hat min(rho, 1 + eps_T)));  loss = tad_coef L_TAD - teacher_ent_coef H
@@ -31,7 +31,8 @@ struct PpoLossConfig {
   double vf_coef = 0.5;
 };
 
-/// TADPO's teacher-minibatch coefficients (METHOD.md; the paper's text reports eps_T 0.5 as best).
+/// TADPO's teacher-minibatch coefficients (docs/method.md, "Hyperparameters"; the paper's text
+/// reports eps_T 0.5 as best).
 struct TadLossConfig {
   double tad_coef = 0.4;
   double teacher_ent_coef = 0.001;

@@ -1,5 +1,5 @@
 // Soft actor-critic (Haarnoja et al. 2018, with automatic entropy tuning), the `sac` and
-// `sac+teacher` rows of METHOD.md. Read top to bottom: configuration, the networks, the three
+// `sac+teacher` rows of docs/method.md ("SAC and SAC+Teacher"). Read top to bottom: configuration, the networks, the three
 // losses (each with its hand-written backward pass), the trainer, the checkpoint.
 //
 // Networks (SB3 / CleanRL conventions in spirit):

@@ -1,4 +1,4 @@
-// TADPO's teacher side (METHOD.md, "TADPO, exactly"): a frozen teacher policy, the teacher buffer it
+// TADPO's teacher side (docs/method.md, "The TADPO objective"): a frozen teacher policy, the teacher buffer it
 // fills once while the *student's* observations are recorded, and the order in which an update
 // interleaves teacher and student minibatches. The update itself is PpoTrainer's (trainer.h).
 #pragma once

@@ -1,5 +1,5 @@
 // The trained teacher as RL+MPPI's prior: the policy the planner rolls through its model for its
-// nominal sequence and the share of samples drawn around it (Qu et al. 2024; METHOD.md's RL+MPPI).
+// nominal sequence and the share of samples drawn around it (Qu et al. 2024; docs/method.md, "RL+MPPI-d").
 //
 // The teacher was trained on World observations; inside the planner there are only model states
 // (x, y, yaw, speed, steer, throttle). observation_for() builds the teacher's observation from one:

@@ -4,7 +4,7 @@
 // (set_teacher_data) the minibatches follow tadpo_schedule() and teacher minibatches use the TAD
 // loss (losses.h). One Adam step with global grad-norm clipping per minibatch.
 //
-// PPO+BC (set_bc_data; METHOD.md, "PPO+BC"): every student minibatch's loss gets a behaviour-
+// PPO+BC (set_bc_data; docs/method.md, "PPO+BC"): every student minibatch's loss gets a behaviour-
 // cloning term on a minibatch of the teacher buffer (the same buffer TADPO uses: student
 // observations, the teacher's actions), so the only difference from TADPO is the teacher loss:
 //   loss = L_PPO(student minibatch) + bc_coef L_BC(teacher minibatch),  L_BC = 0.5 mean |mu(s) - a|^2
@@ -26,7 +26,8 @@
 
 namespace offroad::learning {
 
-/// Every PPO hyperparameter (defaults: METHOD.md's, which are SB3's).
+/// Every PPO hyperparameter (the defaults, and where they differ from SB3's: docs/method.md,
+/// "Hyperparameters").
 struct PpoConfig {
   long long total_steps = 1'000'000;  ///< environment steps (sets the number of iterations)
   int steps_per_env = 128;            ///< rollout length per env per iteration
@@ -46,7 +47,7 @@ struct PpoConfig {
 void validate(const PpoConfig& config);
 nlohmann::json to_json(const PpoConfig& config);
 
-/// TADPO's own hyperparameters (METHOD.md).
+/// TADPO's own hyperparameters (docs/method.md, "Hyperparameters").
 struct TadpoConfig {
   TadLossConfig loss;
   double teacher_probability = 0.5;  ///< p

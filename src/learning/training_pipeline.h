@@ -2,7 +2,7 @@
 //
 //   teacher  PPO on the privileged observation (DrivingObservationKind::teacher)
 //   tadpo    the frozen teacher fills the teacher buffer once (student observations recorded), then
-//            PPO + TAD minibatches on the student observation (METHOD.md, "TADPO, exactly")
+//            PPO + TAD minibatches on the student observation (docs/method.md, "The TADPO objective")
 //   ppo      PPO on the student observation, the same reward: the paper's "vanilla PPO" row
 //   ppo+bc   PPO on the student observation plus a BC term on the teacher buffer (trainer.h)
 //   bc, dagger, iql   imitation_training.h

@@ -4,6 +4,8 @@
 // uninterrupted run (timing fields aside).
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <chrono>
 #include <csignal>
 #include <filesystem>
@@ -79,7 +81,8 @@ bool wait_for_lines(const Background& process, const fs::path& file, int lines) 
 // One uninterrupted run, the reference every other test compares with.
 const fs::path& reference() {
   static const fs::path dir = [] {
-    const fs::path d = temp_dir("scaling/reference");
+    // one per process: ctest runs this file's tests in parallel processes, each with its own copy
+    const fs::path d = temp_dir("scaling/reference-" + std::to_string(::getpid()));
     const auto r = run(eval_args("--jobs 2 --out " + d.string()));
     EXPECT_EQ(r.code, 0) << r.output;
     return d;

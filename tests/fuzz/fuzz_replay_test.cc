@@ -34,8 +34,9 @@ namespace fs = std::filesystem;
 using Target = int (*)(const uint8_t*, size_t);
 
 fs::path corpus_dir(const std::string& target) {
-  // __FILE__ is the absolute path CMake compiles, so this works from any working directory
-  return fs::path(__FILE__).parent_path().parent_path().parent_path() / "fuzz" / "corpus" / target;
+  // the source tree's absolute path (tests/CMakeLists.txt), so this works from any working directory
+  // and under a compiler launcher that makes __FILE__ relative (ccache's base_dir)
+  return fs::path(OFFROAD_SOURCE_DIR) / "fuzz" / "corpus" / target;
 }
 
 std::vector<std::string> load_corpus(const std::string& target) {

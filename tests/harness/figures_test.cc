@@ -242,38 +242,55 @@ TEST(TableFigures, ShardsLeaveTheFiguresToTheirMerge) {
   EXPECT_EQ(cv::norm(whole.image, map, cv::NORM_INF), 0.0);
 }
 
+// Throws at every decision: each episode of its row ends as controller_error.
+class AlwaysThrows : public Controller {
+ public:
+  std::string name() const override { return "always-throws"; }
+  ObservationSpec observation_spec() const override { return {}; }
+  void reset(const EpisodeContext&) override {}
+  Action act(const Observation&) override { throw std::runtime_error("injected fault"); }
+};
 
-// A row that cannot run at all (here: a learned controller given a checkpoint that does not exist)
-// ends every episode as controller_error; the table reports the row as failed with that message
-// instead of a row of measured-looking zeros, and the other rows are unaffected.
+// A row whose every episode is a controller_error, and a row that cannot start at all (a learned
+// controller given a checkpoint that does not exist): the table reports each as failed with its
+// message instead of a row of measured-looking zeros, and the other rows are unaffected.
 TEST(TableFigures, ARowWhoseEveryEpisodeIsAControllerErrorIsReportedFailed) {
   const fs::path dir = temp_dir("broken_row");
   const fs::path rows = dir / "rows.json";
   {
     std::ofstream out(rows);
     out << R"({"rows": [{"name": "broken", "label": "Broken", "controller": "tadpo",
-                         "config": {"checkpoint": "/nonexistent/policy.ckpt"}, "sets": ["mine"]}]})";
+                         "config": {"checkpoint": "/nonexistent/policy.ckpt"}, "sets": ["mine"]},
+                        {"name": "throwing", "label": "Throwing", "controller": "always-throws", "sets": ["mine"]}]})";
   }
+  ControllerRegistry registry = default_registry();
+  registry.add({"always-throws", "test", [] { return std::make_unique<AlwaysThrows>(); }, "figures_test"});
   TableConfig config;
   config.rows_file = rows;
-  config.rows = "pid,broken";
+  config.rows = "pid,broken,throwing";
   config.suites = {"slopes"};
   config.routes = 1;
   config.jobs = 1;
   config.out_dir = dir / "out";
   config.name = "t";
-  const TableResult result = run_table(config, default_registry());
-  EXPECT_EQ(result.failed_rows, 1) << result.markdown;
+  const TableResult result = run_table(config, registry);
+  EXPECT_EQ(result.failed_rows, 2) << result.markdown;
   const auto& table_rows = result.json["rows"];
-  ASSERT_EQ(table_rows.size(), 2u);
+  ASSERT_EQ(table_rows.size(), 3u);
   EXPECT_FALSE(table_rows[0].contains("error")) << table_rows[0].dump();
   EXPECT_TRUE(table_rows[0]["categories"].contains("slopes"));
   ASSERT_TRUE(table_rows[1].contains("error")) << table_rows[1].dump();
-  const std::string error = table_rows[1]["error"].get<std::string>();
-  EXPECT_NE(error.find("every episode ended as controller_error"), std::string::npos) << error;
-  EXPECT_NE(error.find("/nonexistent/policy.ckpt"), std::string::npos) << error;
+  const std::string cannot_start = table_rows[1]["error"].get<std::string>();
+  EXPECT_NE(cannot_start.find("controller \"tadpo\" cannot start: /nonexistent/policy.ckpt"), std::string::npos)
+      << cannot_start;
   EXPECT_FALSE(table_rows[1]["categories"].contains("slopes"));
+  ASSERT_TRUE(table_rows[2].contains("error")) << table_rows[2].dump();
+  const std::string every = table_rows[2]["error"].get<std::string>();
+  EXPECT_NE(every.find("every episode ended as controller_error"), std::string::npos) << every;
+  EXPECT_NE(every.find("injected fault"), std::string::npos) << every;
+  EXPECT_FALSE(table_rows[2]["categories"].contains("slopes"));
   EXPECT_NE(result.markdown.find("broken failed"), std::string::npos) << result.markdown;
+  EXPECT_NE(result.markdown.find("throwing failed"), std::string::npos) << result.markdown;
 }
 
 }  // namespace

@@ -1,5 +1,5 @@
 // The PPO and TAD losses: values against their formulas, gradients against finite differences,
-// and the properties METHOD.md asks of the TAD loss.
+// and the properties docs/method.md asks of the TAD loss ("The TADPO objective", "Pitfalls").
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -115,18 +115,17 @@ TEST(SacPipeline, QuickSacAndSacTeacherTrainAndDrive) {
   expect_drives("sac", sac / "policy.ckpt", dir / "eval_sac");
   expect_drives("sac+teacher", sac_teacher / "policy.ckpt", dir / "eval_sac_teacher");
 
-  // a PPO-style checkpoint is not a SAC policy: the controller refuses it, naming the file
+  // a PPO-style checkpoint is not a SAC policy: the controller refuses it before any episode, naming the file
   const std::string wrong = "'{\"checkpoint\": \"" + (teacher / "policy.ckpt").string() + "\"}'";
   const CommandResult w = run("eval --controller sac --suite hybrid --routes 1 --config " + wrong + " --out " +
                               (dir / "wrong").string());
-  std::ifstream wrong_episodes(dir / "wrong" / "episodes.jsonl");
-  std::string line;
-  ASSERT_TRUE(std::getline(wrong_episodes, line)) << w.output;
-  const nlohmann::json refused = nlohmann::json::parse(line);
-  EXPECT_EQ(refused["outcome"], "controller_error");
-  const std::string detail = refused["detail"];
-  EXPECT_NE(detail.find("not a SAC policy"), std::string::npos) << detail;
-  EXPECT_NE(detail.find((teacher / "policy.ckpt").string()), std::string::npos) << detail;
+  // before any episode: exit 2, nothing written
+  EXPECT_EQ(w.code, 2) << w.output;
+  EXPECT_NE(w.output.find("offroad: error: controller \"sac\" cannot start: " + (teacher / "policy.ckpt").string()),
+            std::string::npos)
+      << w.output;
+  EXPECT_NE(w.output.find("not a SAC policy"), std::string::npos) << w.output;
+  EXPECT_FALSE(fs::exists(dir / "wrong" / "episodes.jsonl"));
 }
 
 TEST(SacPipeline, SacTeacherWithoutATeacherNamesTheFile) {

@@ -90,17 +90,17 @@ TEST(TrainPipeline, TeacherThenTadpoThenEvaluation) {
   EXPECT_GT(record["decisions"].get<int>(), 1) << "the student drove (no controller error at reset)";
   EXPECT_NE(record["outcome"], "controller_error") << record.dump();
 
-  // the teacher checkpoint is not a student: the tadpo controller refuses it, naming the file
+  // the teacher checkpoint is not a student: the tadpo controller refuses it before any episode, naming the file
   const std::string wrong = "'{\"checkpoint\": \"" + (teacher / "policy.ckpt").string() + "\"}'";
   const CommandResult w = run("eval --controller tadpo --suite hybrid --routes 1 --config " + wrong + " --out " +
                               (dir / "wrong").string());
-  std::ifstream wrong_episodes(dir / "wrong" / "episodes.jsonl");
-  ASSERT_TRUE(std::getline(wrong_episodes, line)) << w.output;
-  const nlohmann::json refused = nlohmann::json::parse(line);
-  EXPECT_EQ(refused["outcome"], "controller_error");
-  const std::string detail = refused["detail"];
-  EXPECT_NE(detail.find("holds a teacher policy"), std::string::npos) << detail;
-  EXPECT_NE(detail.find((teacher / "policy.ckpt").string()), std::string::npos) << detail;
+  // before any episode: exit 2, nothing written
+  EXPECT_EQ(w.code, 2) << w.output;
+  EXPECT_NE(w.output.find("offroad: error: controller \"tadpo\" cannot start: " + (teacher / "policy.ckpt").string()),
+            std::string::npos)
+      << w.output;
+  EXPECT_NE(w.output.find("holds a teacher policy"), std::string::npos) << w.output;
+  EXPECT_FALSE(fs::exists(dir / "wrong" / "episodes.jsonl"));
 }
 
 // The cells of column `key` of a training.csv, one per row.
