@@ -38,7 +38,7 @@ else()
   message(STATUS "MPI not found: building without mpirun support (--shard and merge still work)")
 endif()
 
-add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/OffroadWarnings.cmake)
 
 # Where the installed or in-tree data (models, terrains, scenarios, baselines) lives. An installed
 # binary looks in <exe>/../share/offroad first (src/core/paths.cc), so the tree stays relocatable.

@@ -4,6 +4,7 @@
 #   ./run.sh test             build, then the whole test suite (ctest)
 #   ./run.sh table [ARGS...]  build, then the main job: the comparison table on the bundled suites
 #   ./run.sh offroad ARGS...  build, then run the CLI with ARGS
+# OFFROAD_WERROR=ON (set by .ci/run) makes every compiler warning an error.
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -29,8 +30,10 @@ install_packages() {
 
 build() {
   install_packages
-  if [ ! -f build/build.ninja ]; then
-    cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+  local werror=()
+  [ -n "${OFFROAD_WERROR:-}" ] && werror=(-DOFFROAD_WERROR="$OFFROAD_WERROR")
+  if [ ! -f build/build.ninja ] || [ ${#werror[@]} -gt 0 ]; then
+    cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release "${werror[@]}" >/dev/null
   fi
   cmake --build build -j "$(nproc)"
 }

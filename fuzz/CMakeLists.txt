@@ -23,6 +23,7 @@ string(APPEND CMAKE_C_FLAGS " ${OFFROAD_FUZZ_FLAGS}")
 string(APPEND CMAKE_CXX_FLAGS " ${OFFROAD_FUZZ_FLAGS}")
 string(APPEND CMAKE_SHARED_LINKER_FLAGS " -fsanitize=address,undefined")
 string(APPEND CMAKE_EXE_LINKER_FLAGS " -fsanitize=address,undefined")
+include(${CMAKE_CURRENT_SOURCE_DIR}/../cmake/OffroadWarnings.cmake)
 add_subdirectory(.. offroad)
 
 set(OFFROAD_FUZZ_TARGETS suite terrain_preset controller_config checkpoint episode_records)

@@ -59,12 +59,31 @@ EpisodeLog read_episode_log(const fs::path& file) {
   return parse_episode_log(read_file(file), file.string());
 }
 
+namespace {
+// A step of a path and the path below it: ("a", "[2].b") -> "a[2].b", ("a", "b") -> "a.b", and
+// ("a", ".") -> "a" ("." being the value itself). Appended piece by piece: GCC 12 reports a false
+// -Wrestrict (GCC bug 105329) in `"[" + std::string&&`, the obvious way to write this.
+std::string below(std::string step, const std::string& inner) {
+  if (inner == ".") return step;
+  if (inner[0] != '[') step += '.';
+  step += inner;
+  return step;
+}
+
+std::string index_step(size_t i) {
+  std::string step = "[";
+  step += std::to_string(i);
+  step += ']';
+  return step;
+}
+}  // namespace
+
 std::string first_difference(const nlohmann::json& a, const nlohmann::json& b) {
   if (a.is_object() && b.is_object()) {
     for (const auto& [key, value] : a.items()) {
       if (!b.contains(key)) return key;
       const std::string inner = first_difference(value, b[key]);
-      if (!inner.empty()) return inner == "." ? key : key + (inner[0] == '[' ? "" : ".") + inner;
+      if (!inner.empty()) return below(key, inner);
     }
     for (const auto& [key, value] : b.items())
       if (!a.contains(key)) return key;
@@ -73,9 +92,9 @@ std::string first_difference(const nlohmann::json& a, const nlohmann::json& b) {
   if (a.is_array() && b.is_array()) {
     for (size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
       const std::string inner = first_difference(a[i], b[i]);
-      if (!inner.empty()) return "[" + std::to_string(i) + "]" + (inner == "." ? "" : (inner[0] == '[' ? "" : ".") + inner);
+      if (!inner.empty()) return below(index_step(i), inner);
     }
-    if (a.size() != b.size()) return "[" + std::to_string(std::min(a.size(), b.size())) + "]";
+    if (a.size() != b.size()) return index_step(std::min(a.size(), b.size()));
     return "";
   }
   return a == b ? "" : ".";

@@ -273,7 +273,11 @@ std::string suite_to_json(const Suite& suite) {
     out += "      \"reference_path\": [";
     for (size_t k = 0; k < r.reference_path.size(); ++k) {
       out += k % 6 == 0 ? "\n        " : " ";
-      out += "[" + number(r.reference_path[k].x, 2) + ", " + number(r.reference_path[k].y, 2) + "]";
+      out += '[';
+      out += number(r.reference_path[k].x, 2);
+      out += ", ";
+      out += number(r.reference_path[k].y, 2);
+      out += ']';
       if (k + 1 < r.reference_path.size()) out += ",";
     }
     out += "\n      ]\n";

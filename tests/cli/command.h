@@ -38,6 +38,14 @@ inline CommandResult shell(const std::string& command) {
   return r;
 }
 
+/// `p` in single quotes, one word of a shell command line (the paths of the tests hold no quote).
+inline std::string shell_quoted(const std::filesystem::path& p) {
+  std::string quoted(1, '\'');
+  quoted += p.string();
+  quoted += '\'';
+  return quoted;
+}
+
 /// Runs `offroad ARGS`; `prefix` goes before the binary (environment assignments, a launcher).
 inline CommandResult run(const std::string& args, const std::string& prefix = "") {
   return shell(prefix + (prefix.empty() ? "" : " ") + OFFROAD_BINARY + std::string(" ") + args);

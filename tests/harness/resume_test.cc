@@ -118,6 +118,13 @@ TEST(RunFiles, FirstDifferenceNamesTheField) {
   b["config"]["list"][1] = 3;
   EXPECT_EQ(first_difference(a, b), "config.list[1]");
   b = a;
+  b["config"]["list"].push_back(3);
+  EXPECT_EQ(first_difference(a, b), "config.list[2]");
+  const nlohmann::json grid = nlohmann::json::parse(R"([{"v": 1}, [{"v": 2}, 3]])");
+  nlohmann::json other = grid;
+  other[1][0]["v"] = 4;
+  EXPECT_EQ(first_difference(grid, other), "[1][0].v");
+  b = a;
   b["extra"] = true;
   EXPECT_EQ(first_difference(a, b), "extra");
   try {

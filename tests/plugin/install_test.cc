@@ -3,10 +3,6 @@
 // plugin from outside the source tree, with no OFFROAD_DATA_DIR to point it at the data.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
-#include <array>
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -14,26 +10,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../cli/command.h"
+
 namespace {
 
 namespace fs = std::filesystem;
-
-struct CommandResult {
-  int code = -1;
-  std::string output;
-};
-
-CommandResult shell(const std::string& command) {
-  CommandResult r;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), buf.size(), pipe)) r.output += buf.data();
-  const int status = pclose(pipe);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-std::string shell_quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+using offroad::test::CommandResult;
+using offroad::test::shell;
+using offroad::test::shell_quoted;
 
 class InstalledPackage : public ::testing::Test {
  protected:

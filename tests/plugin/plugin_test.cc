@@ -256,10 +256,10 @@ TEST(PluginCli, CompareAndEvaluationVideosTakePluginControllers) {
   EXPECT_TRUE(fs::exists(dir / "all" / index["videos"][0]["file"].get<std::string>()));
 
   // bad video options are refused before anything runs
-  for (const std::string& args : {"render --compare pid --suite hybrid --index 0 --out x.mp4",
-                                  "render --controller pid --compare pid,straight --suite hybrid --index 0 --out x.mp4",
-                                  "render --controller pid --suite hybrid --index 0 --view side --out x.mp4",
-                                  "eval --controller pid --suite hybrid --videos v --videos-of some"}) {
+  for (const char* args : {"render --compare pid --suite hybrid --index 0 --out x.mp4",
+                           "render --controller pid --compare pid,straight --suite hybrid --index 0 --out x.mp4",
+                           "render --controller pid --suite hybrid --index 0 --view side --out x.mp4",
+                           "eval --controller pid --suite hybrid --videos v --videos-of some"}) {
     const CommandResult bad = offroad(args);
     EXPECT_EQ(bad.code, 2) << args << "\n" << bad.output;
   }
