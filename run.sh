@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # offroad-bench entry point.
-#   ./run.sh build            install missing Debian packages, configure and build into build/
-#   ./run.sh test             build, then the whole test suite (ctest)
-#   ./run.sh table [ARGS...]  build, then the main job: the comparison table on the bundled suites
-#   ./run.sh offroad ARGS...  build, then run the CLI with ARGS
+#   ./run.sh build            install missing Debian packages, configure and build everything into build/
+#   ./run.sh test             build everything, then the whole test suite (ctest)
+#   ./run.sh table [ARGS...]  build the CLI only, then the main job: the comparison table on the bundled suites
+#   ./run.sh offroad ARGS...  build the CLI only, then run it with ARGS
 # OFFROAD_WERROR=ON (set by .ci/run) makes every compiler warning an error.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -28,6 +28,8 @@ install_packages() {
   apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 }
 
+# build [TARGET...]: configure build/ once (tests and benchmarks stay configured, so a later
+# `./run.sh test` reuses what `./run.sh table` built), then build TARGETs, or everything.
 build() {
   install_packages
   local werror=()
@@ -35,7 +37,9 @@ build() {
   if [ ! -f build/build.ninja ] || [ ${#werror[@]} -gt 0 ]; then
     cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release "${werror[@]}" >/dev/null
   fi
-  cmake --build build -j "$(nproc)"
+  local targets=()
+  [ $# -gt 0 ] && targets=(--target "$@")
+  cmake --build build -j "$(nproc)" "${targets[@]}"
 }
 
 cmd="${1:-table}"
@@ -47,11 +51,11 @@ case "$cmd" in
     cd build && ctest --output-on-failure -j "$(nproc)" "$@"
     ;;
   table)
-    build
+    build offroad_cli
     ./build/offroad table "$@"
     ;;
   offroad)
-    build
+    build offroad_cli
     ./build/offroad "$@"
     ;;
   *)
