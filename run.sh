@@ -2,7 +2,8 @@
 # offroad-bench entry point.
 #   ./run.sh build            install missing Debian packages, configure and build everything into build/
 #   ./run.sh test             build everything, then the whole test suite (ctest)
-#   ./run.sh table [ARGS...]  build the CLI only, then the main job: the comparison table on the bundled suites
+#   ./run.sh table [ARGS...]  build the CLI only, then the main job: the comparison table on the bundled
+#                             suites, into out/table/ (git ignores it; --out results/ refreshes the committed one)
 #   ./run.sh offroad ARGS...  build the CLI only, then run it with ARGS
 # OFFROAD_WERROR=ON (set by .ci/run) makes every compiler warning an error.
 set -euo pipefail

@@ -221,7 +221,7 @@ void add_table(CLI::App& app) {
                   "wall-clock seconds a decision may take before its episode ends as controller_timeout (0: none)")
       ->check(CLI::Range(0.0, 1e6))
       ->capture_default_str();
-  cmd->add_option("--out", cfg->out_dir, "output folder (default results/)");
+  cmd->add_option("--out", cfg->out_dir, "output folder (default out/table/; --out results/ refreshes the committed table)");
   cmd->add_option("--name", cfg->name, "base name of the table files (default: table, or the row set, e.g. model_based)");
   auto resume = std::make_shared<std::string>();
   auto shard = std::make_shared<std::string>();

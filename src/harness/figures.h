@@ -1,5 +1,5 @@
 // The pictures of a comparison table: per suite, a map of every route with each row's driven path
-// (results/routes_<suite>.png), and the learned methods' learning curves (results/learning_curves.png).
+// (OUT/routes_<suite>.png), and the learned methods' learning curves (OUT/learning_curves.png).
 #pragma once
 
 #include <filesystem>

@@ -1,6 +1,6 @@
-// `offroad table`: rows (baselines/rows.json) x the three test suites -> results/<name>.{md,json,csv},
+// `offroad table`: rows (baselines/rows.json) x the three test suites -> OUT/<name>.{md,json,csv},
 // with the paper's numbers (baselines/paper_tables.json) beside ours, and its pictures
-// (harness/figures.h): results/routes_<suite>.png and results/learning_curves.png.
+// (harness/figures.h): OUT/routes_<suite>.png and OUT/learning_curves.png.
 #pragma once
 
 #include <filesystem>
@@ -72,7 +72,10 @@ struct TableConfig {
   int jobs = 2;
   /// Per-decision wall-clock limit (seconds, 0: none): EpisodeOptions::decision_time_limit_s.
   double decision_time_limit_s = kDefaultDecisionLimit;
-  std::filesystem::path out_dir = "results";
+  /// Relative to the working directory. Not results/: that holds the committed reference table,
+  /// and a user's run (with its machine's timings) must not read as an edit of it; `--out results/`
+  /// refreshes it deliberately. out/ is in .gitignore.
+  std::filesystem::path out_dir = "out/table";
   /// Where the learned rows' checkpoints are (<method>/seed<S>/policy.ckpt) and the learning curves
   /// are read from; empty: the bundled baselines/ (data_path).
   std::filesystem::path baselines_dir;
