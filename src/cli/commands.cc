@@ -302,7 +302,7 @@ void add_table(CLI::App& app) {
   cmd->add_option("--rows-file", cfg->rows_file, "extra rows (format of baselines/rows.json), e.g. for plugin controllers");
   add_routes_repeats_seed_jobs(cmd, cfg->routes, cfg->repeats, *seed, cfg->jobs, "episodes per route");
   add_decision_limit_option(cmd, cfg->decision_time_limit_s);
-  cmd->add_option("--out", cfg->out_dir, "output folder (default results/)");
+  cmd->add_option("--out", cfg->out_dir, "output folder (default out/table/; --out results/ refreshes the committed table)");
   cmd->add_flag("--overwrite", cfg->overwrite, "replace the table the --out folder holds (without it, such a folder is refused)");
   cmd->add_option("--name", cfg->name, "base name of the table files (default: table, or the row set, e.g. model_based)");
   auto resume = std::make_shared<std::string>();
