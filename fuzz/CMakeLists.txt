@@ -25,6 +25,10 @@ string(APPEND CMAKE_SHARED_LINKER_FLAGS " -fsanitize=address,undefined")
 string(APPEND CMAKE_EXE_LINKER_FLAGS " -fsanitize=address,undefined")
 include(${CMAKE_CURRENT_SOURCE_DIR}/../cmake/OffroadWarnings.cmake)
 add_subdirectory(.. offroad)
+# UBSan's checks inside the planners' "omp simd" loops keep clang from vectorising them, and clang
+# warns that the vectorisation asked for failed (-Wpass-failed); without -fsanitize=undefined it
+# vectorises them. Speed is not this build's purpose, so that one warning is off, for those files.
+target_compile_options(offroad_planning PRIVATE -Wno-pass-failed)
 
 set(OFFROAD_FUZZ_TARGETS suite terrain_preset controller_config checkpoint episode_records)
 foreach(target IN LISTS OFFROAD_FUZZ_TARGETS)
