@@ -50,7 +50,10 @@ set(OFFROAD_INSTALL_DATA_DIR "${CMAKE_INSTALL_PREFIX}/share/offroad")
 # one shared library, liboffroad.so: the CLI, the tests, the benchmarks and every plugin link that
 # one copy, so a plugin's ControllerRegistry::add and the harness's default_registry() are the same
 # functions with the same statics.
-set(OFFROAD_AREAS core terrain scenario sim render control planning learning harness)
+# The order is also the layering: an area includes and links only areas before it, those it
+# declares in its offroad_area(DEPENDS ...) (cmake/OffroadLayers.cmake; the test layer_order).
+set(OFFROAD_AREAS core terrain scenario sim render control planning nn rl learning harness)
+include(cmake/OffroadLayers.cmake)
 foreach(area IN LISTS OFFROAD_AREAS)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/src/${area}/CMakeLists.txt")
     add_subdirectory(src/${area})
@@ -91,6 +94,9 @@ add_executable(offroad_cli src/cli/main.cc)
 file(GLOB OFFROAD_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cc)
 target_sources(offroad_cli PRIVATE ${OFFROAD_CLI_SOURCES})
 target_link_libraries(offroad_cli PRIVATE offroad CLI11::CLI11)
+# src/cli/ is above every area; layer_order checks its includes against these
+set(OFFROAD_CHECKED_PROGRAMS cli)
+set_property(GLOBAL PROPERTY OFFROAD_DEPENDS_cli core terrain scenario learning harness)
 set_target_properties(offroad_cli PROPERTIES
   OUTPUT_NAME offroad
   EXPORT_NAME cli
@@ -124,6 +130,12 @@ if(OFFROAD_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
   add_subdirectory(tests)
+  # every "<area>/..." include in src/ follows the declared layers
+  offroad_write_layers(${CMAKE_BINARY_DIR}/offroad_layers.cmake)
+  add_test(NAME layer_order
+           COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                   -DLAYERS_FILE=${CMAKE_BINARY_DIR}/offroad_layers.cmake
+                   -P ${PROJECT_SOURCE_DIR}/tests/check_layers.cmake)
   # the plugin tests' deliberately broken plugins and the out-of-tree install test
   add_subdirectory(tests/plugin/plugins ${CMAKE_BINARY_DIR}/test_plugins)
 endif()

@@ -6,10 +6,10 @@
 #include <Eigen/Core>
 
 #include "core/random.h"
-#include "learning/nn/distributions.h"
-#include "learning/nn/layers.h"
-#include "learning/nn/normalizer.h"
-#include "learning/nn/optim.h"
+#include "nn/distributions.h"
+#include "nn/layers.h"
+#include "nn/normalizer.h"
+#include "nn/optim.h"
 
 namespace offroad::nn {
 namespace {

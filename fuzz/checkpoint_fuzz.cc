@@ -1,4 +1,4 @@
-// Network checkpoints (learning/nn/checkpoint.h), and what a loader does next: rebuild each module
+// Network checkpoints (nn/checkpoint.h), and what a loader does next: rebuild each module
 // from its stored architecture, load its tensors, load the normalisers.
 //
 // The first input byte picks how the rest becomes a file. Even: the rest is the file, as is. Odd:
@@ -12,10 +12,10 @@
 #include <stdexcept>
 
 #include "core/json_reader.h"
-#include "learning/actor_critic.h"
+#include "rl/actor_critic.h"
 #include "learning/driving_observation.h"
-#include "learning/nn/checkpoint.h"
-#include "learning/nn/layers.h"
+#include "nn/checkpoint.h"
+#include "nn/layers.h"
 #include "offroad/error.h"
 
 namespace offroad::fuzz::checkpoint {

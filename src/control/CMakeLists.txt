@@ -1,3 +1,2 @@
-file(GLOB SOURCES CONFIGURE_DEPENDS *.cc)
-add_library(offroad_control OBJECT ${SOURCES})
-target_link_libraries(offroad_control PUBLIC offroad_core)
+# core: no core/ header, but the public API it uses (include/offroad/) is implemented there
+offroad_area(control DEPENDS core)

@@ -1,7 +1,5 @@
-file(GLOB SOURCES CONFIGURE_DEPENDS *.cc)
-add_library(offroad_harness OBJECT ${SOURCES})
-target_link_libraries(offroad_harness PUBLIC offroad_core offroad_terrain offroad_scenario offroad_sim offroad_render
-                                             offroad_control offroad_planning)
+offroad_area(harness DEPENDS core terrain scenario sim render control planning learning)
+target_link_libraries(offroad_harness PUBLIC opencv_core opencv_imgproc opencv_imgcodecs)
 # MPI is optional: with it, `mpirun -n N offroad eval|table` splits a run across ranks (mpi_shard.cc)
 if(MPI_CXX_FOUND)
   target_link_libraries(offroad_harness PUBLIC MPI::MPI_CXX)

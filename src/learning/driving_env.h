@@ -22,7 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "learning/driving_observation.h"
-#include "learning/vec_env.h"
+#include "rl/vec_env.h"
 #include "offroad/scenario.h"
 #include "offroad/terrain.h"
 #include "scenario/route_generator.h"

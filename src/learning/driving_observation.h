@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "core/json_reader.h"
-#include "learning/vec_env.h"
+#include "rl/vec_env.h"
 #include "offroad/controller.h"
 #include "offroad/observation.h"
 #include "control/pid_tracker.h"

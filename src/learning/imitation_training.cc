@@ -8,12 +8,11 @@
 
 #include "core/paths.h"
 #include "core/random.h"
-#include "learning/bc.h"
-#include "learning/dagger.h"
-#include "learning/iql.h"
-#include "learning/learned_controllers.h"
+#include "rl/bc.h"
+#include "rl/dagger.h"
+#include "rl/iql.h"
 #include "learning/policy_checkpoint.h"
-#include "learning/tadpo.h"
+#include "rl/teacher_buffer.h"
 #include "offroad/error.h"
 
 namespace offroad::learning {

@@ -19,7 +19,7 @@
 
 #include <ostream>
 
-#include "learning/training_pipeline.h"
+#include "learning/training_options.h"
 
 namespace offroad::learning {
 

@@ -1,6 +1,5 @@
 #include "learning/learned_controllers.h"
 
-#include "core/paths.h"
 #include "learning/sac_controller.h"
 #include "learning/teacher_prior.h"
 #include "offroad/error.h"
@@ -12,14 +11,6 @@ namespace {
 // dense-guided student's
 constexpr long long kTestDenseBudget = 400000;
 }  // namespace
-
-std::filesystem::path default_run_dir(const std::string& method, uint64_t seed) {
-  return data_path("baselines/" + method + "/seed" + std::to_string(seed));
-}
-
-std::filesystem::path default_checkpoint(const std::string& method) {
-  return default_run_dir(method, 0) / "policy.ckpt";
-}
 
 LearnedController::LearnedController(std::string method, PolicyRole role) : method_(std::move(method)), role_(role) {
   parameters_.string("checkpoint", "", {},

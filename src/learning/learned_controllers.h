@@ -26,11 +26,6 @@
 
 namespace offroad::learning {
 
-/// Where `offroad train <method> --seed S` writes by default: baselines/<method>/seed<S>/.
-std::filesystem::path default_run_dir(const std::string& method, uint64_t seed);
-/// The default checkpoint of a method: default_run_dir(method, 0) / "policy.ckpt".
-std::filesystem::path default_checkpoint(const std::string& method);
-
 class LearnedController : public Controller {
  public:
   /// `method` names the controller and its default checkpoint.

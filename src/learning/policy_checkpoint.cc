@@ -1,12 +1,21 @@
 #include "learning/policy_checkpoint.h"
 
 #include "core/json_reader.h"
+#include "core/paths.h"
 #include "offroad/error.h"
 
 namespace offroad::learning {
 
 namespace {
 constexpr const char* kModule = "policy";
+}
+
+std::filesystem::path default_run_dir(const std::string& method, uint64_t seed) {
+  return data_path("baselines/" + method + "/seed" + std::to_string(seed));
+}
+
+std::filesystem::path default_checkpoint(const std::string& method) {
+  return default_run_dir(method, 0) / "policy.ckpt";
 }
 
 const char* role_name(PolicyRole role) { return role == PolicyRole::teacher ? "teacher" : "student"; }

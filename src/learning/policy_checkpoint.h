@@ -7,11 +7,16 @@
 #include <memory>
 #include <string>
 
-#include "learning/actor_critic.h"
 #include "learning/driving_observation.h"
-#include "learning/nn/checkpoint.h"
+#include "nn/checkpoint.h"
+#include "rl/actor_critic.h"
 
 namespace offroad::learning {
+
+/// Where `offroad train <method> --seed S` writes by default: baselines/<method>/seed<S>/.
+std::filesystem::path default_run_dir(const std::string& method, uint64_t seed);
+/// The default checkpoint of a method: default_run_dir(method, 0) / "policy.ckpt".
+std::filesystem::path default_checkpoint(const std::string& method);
 
 enum class PolicyRole { teacher, student };
 const char* role_name(PolicyRole role);

@@ -1,6 +1,6 @@
 #include "learning/sac_controller.h"
 
-#include "learning/learned_controllers.h"
+#include "learning/policy_checkpoint.h"
 #include "offroad/error.h"
 
 namespace offroad::learning {

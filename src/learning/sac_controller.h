@@ -10,7 +10,7 @@
 #include <string>
 
 #include "learning/driving_observation.h"
-#include "learning/sac.h"
+#include "learning/sac_checkpoint.h"
 #include "offroad/controller.h"
 #include "offroad/registry.h"
 

@@ -5,10 +5,10 @@
 
 #include "core/paths.h"
 #include "core/random.h"
-#include "learning/learned_controllers.h"
 #include "learning/policy_checkpoint.h"
-#include "learning/sac.h"
-#include "learning/tadpo.h"
+#include "learning/sac_checkpoint.h"
+#include "rl/sac.h"
+#include "rl/teacher_buffer.h"
 #include "offroad/error.h"
 
 namespace offroad::learning {

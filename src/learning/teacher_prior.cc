@@ -6,7 +6,7 @@
 #include <mutex>
 
 #include "learning/driving_observation.h"
-#include "learning/learned_controllers.h"
+#include "learning/policy_checkpoint.h"
 #include "planning/planner.h"
 #include "terrain/height_patch.h"
 

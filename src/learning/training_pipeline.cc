@@ -9,7 +9,7 @@
 #include "learning/learned_controllers.h"
 #include "learning/policy_checkpoint.h"
 #include "learning/sac_training.h"
-#include "learning/tadpo.h"
+#include "rl/teacher_buffer.h"
 #include "offroad/error.h"
 #include "scenario/suite.h"
 

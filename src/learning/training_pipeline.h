@@ -13,109 +13,19 @@
 // run.json (the profile, the hyperparameters and the figures of the run).
 #pragma once
 
-#include <filesystem>
 #include <ostream>
 #include <string>
+#include <vector>
 
-#include "learning/actor_critic.h"
-#include "learning/bc.h"
-#include "learning/dagger.h"
-#include "learning/driving_env.h"
-#include "learning/iql.h"
-#include "learning/sac.h"
-#include "learning/trainer.h"
+#include "learning/training_options.h"
 
 namespace offroad::learning {
-
-/// The training routes: the train suite's and/or random ones.
-struct TrainingRoutes {
-  bool train_suite = true;           ///< scenarios/train.json
-  int random_count = 0;              ///< plus this many random routes ...
-  int random_terrains = 1;           ///< ... on this many terrains ...
-  std::string random_preset = "hybrid";  ///< ... of this preset
-  RouteOptions random_options;
-  uint64_t random_seed = 7;          ///< fixed, so every training seed sees the same routes
-};
-
-struct TrainProfile {
-  std::string name;
-  TrainingRoutes routes;
-  int num_envs = 8;
-  int threads = 2;                   ///< env stepping threads
-  DrivingEnvConfig env;              ///< observation kind and privileged flag are set per method
-  PpoConfig teacher_ppo;
-  ActorCriticConfig teacher_network;
-  PpoConfig student_ppo;             ///< tadpo and ppo
-  ActorCriticConfig student_network;
-  TadpoConfig tadpo;
-  SacConfig sac;                     ///< sac and sac+teacher (sac_training.h)
-  SacNetworkConfig sac_network;
-  PpoBcConfig ppo_bc;                ///< ppo+bc (with student_ppo, student_network)
-  BcConfig bc;                       ///< bc, dagger, iql: the student network is student_network
-  DaggerConfig dagger;
-  IqlConfig iql;
-  int offline_teacher_steps_per_env = 1024;  ///< bc, iql: the teacher buffer holds this x num_envs steps
-  int evaluation_steps_per_env = 128;        ///< bc, iql: evaluation steps per env after each iteration
-  int checkpoint_every = 10;         ///< iterations between intermediate checkpoints
-};
-
-/// The profile's training routes (the train suite and / or random ones); InputError if none.
-std::vector<DrivingRoute> profile_routes(const TrainingRoutes& routes);
-
-/// fill_teacher_buffer, timed, with one progress line ("teacher buffer: N steps in S s ..."): the
-/// step every teacher-guided method (tadpo, ppo+bc, sac+teacher, bc, iql) starts with.
-TeacherData fill_teacher_buffer_reporting(VecEnv& env, TeacherPolicy& teacher, int steps_per_env, double gamma,
-                                          double lambda, uint64_t seed, std::ostream* progress);
-
-/// "quick" or "full"; InputError listing them otherwise.
-TrainProfile train_profile(const std::string& name);
-nlohmann::json to_json(const TrainProfile& profile);
-
-struct TrainOptions {
-  std::string method;                ///< teacher, tadpo, ppo, ppo+bc, bc, dagger, iql, sac or sac+teacher
-  std::string profile = "quick";
-  uint64_t seed = 0;
-  std::filesystem::path out;         ///< empty: default_run_dir(method, seed)
-  std::filesystem::path teacher;     ///< all but teacher, ppo, sac: the teacher checkpoint (empty: baselines/teacher/seed0/policy.ckpt)
-  /// teacher only: "none" or "pid" (TeacherBase); empty: the profile's.
-  std::string teacher_base;
-  /// student methods but sac and sac+teacher: "none" or "pid" (DrivingObservationConfig::student_base);
-  /// empty: the profile's.
-  std::string student_base;
-  /// student methods but sac and sac+teacher: "depth" or "height_patch"
-  /// (DrivingObservationConfig::student_sensor); empty: the profile's (depth).
-  std::string student_sensor;
-  /// student methods but sac and sac+teacher: "sparse" or "dense" (StudentGuidance); empty: sparse.
-  std::string student_guidance;
-  /// Replace the training already in `out`. Without it, a folder that holds a run (a run.json,
-  /// policy.ckpt or training.csv) is refused: the bundled checkpoints are never trained over by
-  /// accident.
-  bool overwrite = false;
-};
-
-/// Creates a training's output folder once its options are validated; throws InputError naming the
-/// run it holds unless `options.overwrite`.
-void prepare_run_folder(const TrainOptions& options, const std::filesystem::path& out);
-
-struct TrainResult {
-  std::filesystem::path checkpoint;
-  long long env_steps = 0;           ///< trained (the teacher buffer not included)
-  long long teacher_buffer_steps = 0;
-  double seconds = 0.0;              ///< whole run, wall-clock
-  IterationStats last;
-};
 
 /// The methods `offroad train` knows, in the order a full retrain runs them (the teacher first).
 const std::vector<std::string>& training_methods();
 /// Whether a method learns from the frozen teacher's checkpoint (TrainOptions::teacher): all but
 /// teacher, ppo and sac.
 bool learns_from_teacher(const std::string& method);
-
-/// --student-base: validates options.student_base for the method and, with "pid" (or a profile whose
-/// inputs already say pid), makes `profile`'s student a residual policy: the inputs' student_base and
-/// the student network's base_action_offset (a residual starts at std 0.37, as the teacher does).
-/// Call after profile.env.inputs is final (a student takes its teacher's). InputError naming the value.
-void apply_student_base(const TrainOptions& options, TrainProfile& profile);
 
 /// Runs one training. Progress lines (steps/s, ETA) go to `progress` (may be null). Throws
 /// InputError for an unknown method or profile, or an unusable teacher checkpoint.

@@ -1,3 +1,2 @@
-file(GLOB SOURCES CONFIGURE_DEPENDS *.cc)
-add_library(offroad_terrain OBJECT ${SOURCES})
-target_link_libraries(offroad_terrain PUBLIC offroad_core PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
+offroad_area(terrain DEPENDS core)
+target_link_libraries(offroad_terrain PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)

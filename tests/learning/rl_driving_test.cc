@@ -9,7 +9,7 @@
 
 #include "core/thread_pool.h"
 #include "learning/driving_env.h"
-#include "learning/trainer.h"
+#include "rl/trainer.h"
 
 namespace offroad::learning {
 namespace {

@@ -9,7 +9,7 @@
 #include "../planning/planning_test_terrains.h"
 #include "core/json_reader.h"
 #include "harness/episode.h"
-#include "learning/actor_critic.h"
+#include "rl/actor_critic.h"
 #include "learning/driving_observation.h"
 #include "learning/learned_controllers.h"
 #include "offroad/registry.h"

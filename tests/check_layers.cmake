@@ -1,0 +1,50 @@
+# The ctest test `layer_order`: fails, naming file:line, on any `#include "<area>/..."` in
+# src/<area>/ of an area that <area> does not declare (offroad_area(DEPENDS ...),
+# cmake/OffroadLayers.cmake), and on a declared area that none of its files includes (an area links
+# exactly the areas it includes; core is exempt, as it implements include/offroad/, which every area
+# may include).
+#   cmake -DSOURCE_DIR=<source tree> -DLAYERS_FILE=<build>/offroad_layers.cmake -P check_layers.cmake
+cmake_minimum_required(VERSION 3.25)
+include(${LAYERS_FILE})
+string(JOIN " " order_text ${OFFROAD_AREAS})
+set(errors "")
+foreach(area IN LISTS OFFROAD_CHECKED)
+  set(allowed ${area} ${OFFROAD_DEPENDS_${area}})
+  string(JOIN " " allowed_text ${allowed})
+  set(used "")
+  file(GLOB_RECURSE files RELATIVE ${SOURCE_DIR} ${SOURCE_DIR}/src/${area}/*.h ${SOURCE_DIR}/src/${area}/*.cc)
+  foreach(file IN LISTS files)
+    file(READ ${SOURCE_DIR}/${file} content)
+    # one list element per line: the list separator and the characters lists treat specially go
+    string(REGEX REPLACE "[][;\\\\]" " " content "${content}")
+    string(REPLACE "\n" ";" lines "${content}")
+    set(number 0)
+    foreach(line IN LISTS lines)
+      math(EXPR number "${number} + 1")
+      if(line MATCHES "^[ \t]*#[ \t]*include[ \t]*[\"<]([A-Za-z0-9_]+)/")
+        set(included ${CMAKE_MATCH_1})
+        # "offroad/" is the public API; the third-party headers (nlohmann/, Eigen/, ...) are not areas
+        list(FIND OFFROAD_CHECKED ${included} is_area)
+        if(is_area GREATER_EQUAL 0)
+          list(APPEND used ${included})
+          list(FIND allowed ${included} ok)
+          if(ok LESS 0)
+            string(APPEND errors "${file}:${number}: ${area} includes ${included}/, which it does not declare "
+                                 "(src/${area} may include: ${allowed_text}; order: ${order_text})\n")
+          endif()
+        endif()
+      endif()
+    endforeach()
+  endforeach()
+  foreach(dep IN LISTS OFFROAD_DEPENDS_${area})
+    list(FIND used ${dep} found)
+    if(found LESS 0 AND NOT dep STREQUAL "core")
+      string(APPEND errors "src/${area}: declares ${dep} but includes nothing of it (drop it from DEPENDS)\n")
+    endif()
+  endforeach()
+endforeach()
+if(errors)
+  message(FATAL_ERROR "layer order violated:\n${errors}")
+endif()
+list(LENGTH OFFROAD_CHECKED n)
+message(STATUS "layer order: ${n} areas checked, every include follows the declared order")
