@@ -1,6 +1,7 @@
 // Soft actor-critic (Haarnoja et al. 2018, with automatic entropy tuning), the `sac` and
-// `sac+teacher` rows of docs/method.md ("SAC and SAC+Teacher"). Read top to bottom: configuration, the networks, the three
-// losses (each with its hand-written backward pass), the trainer, the checkpoint.
+// `sac+teacher` rows of docs/method.md ("SAC and SAC+Teacher"). Read top to bottom: configuration,
+// the networks, the three losses (each with its hand-written backward pass), the trainer. The
+// driving checkpoint of a SAC policy is learning/sac_checkpoint.h.
 //
 // Networks (SB3 / CleanRL conventions in spirit):
 //  - actor: [normalised vector; CNN(image)] -> MLP -> (mean, raw log-std), log_std = lo + (hi - lo)
