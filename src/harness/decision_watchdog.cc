@@ -28,6 +28,7 @@ int stuck_decision_threads() { return g_stuck.load(); }
 // helper never outlives what it uses.
 struct DecisionWatchdog::Shared {
   std::shared_ptr<Controller> controller;
+  std::shared_ptr<const void> keep_alive;  // what the controller's EpisodeContext points into
   std::mutex mutex;
   std::condition_variable cv;
   std::optional<Observation> job;   ///< set by act(), taken by the helper
@@ -38,13 +39,14 @@ struct DecisionWatchdog::Shared {
   Decision result;
 };
 
-DecisionWatchdog::DecisionWatchdog(std::shared_ptr<Controller> controller) {
+DecisionWatchdog::DecisionWatchdog(std::shared_ptr<Controller> controller, std::shared_ptr<const void> keep_alive) {
   if (g_stuck.load() >= kMaxStuckDecisions)
     throw TooManyStuckDecisions(std::to_string(g_stuck.load()) +
                                 " controller decisions have not returned past their time limit and are still "
                                 "running on abandoned threads; stopping instead of starting more");
   shared_ = std::make_shared<Shared>();
   shared_->controller = std::move(controller);
+  shared_->keep_alive = std::move(keep_alive);
   std::thread([s = shared_] {
     std::unique_lock lock(s->mutex);
     while (true) {

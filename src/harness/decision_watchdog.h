@@ -33,8 +33,11 @@ struct TooManyStuckDecisions : std::runtime_error {
 
 class DecisionWatchdog {
  public:
-  /// Starts the helper thread. Throws TooManyStuckDecisions (see above).
-  explicit DecisionWatchdog(std::shared_ptr<Controller> controller);
+  /// Starts the helper thread. `keep_alive` owns what the controller was given in reset() (the
+  /// EpisodeContext's route and terrain): an abandoned act() may still read them after its episode
+  /// has ended, so the helper shares their ownership until it returns. Throws TooManyStuckDecisions
+  /// (see above).
+  DecisionWatchdog(std::shared_ptr<Controller> controller, std::shared_ptr<const void> keep_alive);
   /// Stops and joins an idle helper; detaches a stuck one.
   ~DecisionWatchdog();
   DecisionWatchdog(const DecisionWatchdog&) = delete;

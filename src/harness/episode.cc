@@ -141,9 +141,16 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
   record.seed = seed;
   record.route_length_m = route.length();
 
+  // What the controller's context points into, owned apart from the World: a decision abandoned by
+  // the watchdog may still read it after this episode (and its World) has ended.
+  struct ContextData {
+    Route route;
+    std::shared_ptr<const Terrain> terrain;
+  };
+  const auto context_data = std::make_shared<const ContextData>(ContextData{world.route(), world.terrain_ptr()});
   EpisodeContext context;
-  context.route = &world.route();
-  context.terrain = &world.terrain();
+  context.route = &context_data->route;
+  context.terrain = context_data->terrain.get();
   context.vehicle = world.vehicle_info();
   context.control_dt = options.world.control_dt;
   context.seed = derive_seed(seed, {hash_name(route.id.c_str()), hash_name("controller")});
@@ -172,7 +179,7 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
   // With a decision limit, act() runs on the watchdog's helper thread (CPU time measured there), so
   // a call that never returns ends the episode at the limit; without one, on this thread.
   std::optional<DecisionWatchdog> watchdog;
-  if (options.decision_time_limit_s > 0 && outcome == Outcome::none) watchdog.emplace(controller_ptr);
+  if (options.decision_time_limit_s > 0 && outcome == Outcome::none) watchdog.emplace(controller_ptr, context_data);
   double next_trace_time = 0.0;
   while (outcome == Outcome::none) {
     if (options.abandon && options.abandon->load(std::memory_order_relaxed)) throw EpisodeAbandoned();
