@@ -52,7 +52,7 @@ set(OFFROAD_INSTALL_DATA_DIR "${CMAKE_INSTALL_PREFIX}/share/offroad")
 # functions with the same statics.
 # The order is also the layering: an area includes and links only areas before it, those it
 # declares in its offroad_area(DEPENDS ...) (cmake/OffroadLayers.cmake; the test layer_order).
-set(OFFROAD_AREAS core terrain scenario sim render control planning nn rl learning harness)
+set(OFFROAD_AREAS core terrain scenario sim render control planning nn rl learning harness pipeline)
 include(cmake/OffroadLayers.cmake)
 foreach(area IN LISTS OFFROAD_AREAS)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/src/${area}/CMakeLists.txt")
@@ -96,7 +96,7 @@ target_sources(offroad_cli PRIVATE ${OFFROAD_CLI_SOURCES})
 target_link_libraries(offroad_cli PRIVATE offroad CLI11::CLI11)
 # src/cli/ is above every area; layer_order checks its includes against these
 set(OFFROAD_CHECKED_PROGRAMS cli)
-set_property(GLOBAL PROPERTY OFFROAD_DEPENDS_cli core terrain scenario learning harness)
+set_property(GLOBAL PROPERTY OFFROAD_DEPENDS_cli core terrain scenario learning harness pipeline)
 set_target_properties(offroad_cli PROPERTIES
   OUTPUT_NAME offroad
   EXPORT_NAME cli

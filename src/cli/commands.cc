@@ -17,7 +17,7 @@
 #include "harness/run_files.h"
 #include "harness/stop_request.h"
 #include "harness/table.h"
-#include "harness/table_training.h"
+#include "pipeline/table_training.h"
 #include "harness/video_episode.h"
 #include "offroad/error.h"
 #include "offroad/registry.h"
@@ -342,20 +342,12 @@ void add_table(CLI::App& app) {
     if (!shard->empty()) cfg->shard = parse_shard(*shard);
     Retrain mode = Retrain::none;
     if (retrain_option->count()) mode = parse_retrain(retrain->empty() ? "missing" : *retrain);
-    if (*profile == "quick") {
-      if (cfg->baselines_dir.empty()) cfg->baselines_dir = cfg->out_dir / "baselines";
-      if (!routes_option->count()) cfg->routes = 1;
-      if (mode == Retrain::none) mode = Retrain::missing;
-    }
-    const auto jobs = plan_table_training(table_rows(*cfg), table_baselines(*cfg), mode);
-    if (!jobs.empty()) {
-      if (!cfg->shard.whole()) throw InputError("--retrain with --shard: train first (without --shard), then run the shards");
-      // Ctrl-C during a training ends the process: the runs that finished are kept and a second
-      // `--retrain` (missing) trains only the rest
-      const TableTrainingResult trained = run_table_training(jobs, *profile, std::cerr);
-      for (const auto& failure : trained.failures) std::fprintf(stderr, "offroad: training failed: %s\n", failure.c_str());
-      if (!trained.failures.empty()) g_exit_code = 1;
-    }
+    apply_table_profile(*profile, routes_option->count() > 0, *cfg, mode);
+    // Ctrl-C during a training ends the process: the runs that finished are kept and a second
+    // `--retrain` (missing) trains only the rest
+    const TableTrainingResult trained = train_table_rows(*cfg, mode, *profile, std::cerr);
+    for (const auto& failure : trained.failures) std::fprintf(stderr, "offroad: training failed: %s\n", failure.c_str());
+    if (!trained.failures.empty()) g_exit_code = 1;
     install_interrupt_handlers();
     cfg->stop = &process_stop_request();
     const TableResult result = run_table(*cfg, default_registry());

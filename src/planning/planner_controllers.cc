@@ -44,30 +44,10 @@ nlohmann::json extract(const Parameters& from, const std::string& prefix, const 
   return out;
 }
 
-std::unique_ptr<Planner> make_dense(PlannerController::Algorithm algorithm, const std::string& name, bool real_time) {
-  std::unique_ptr<Planner> p;
-  switch (algorithm) {
-    case PlannerController::Algorithm::cem:
-      p = std::make_unique<CemPlanner>(name);
-      break;
-    case PlannerController::Algorithm::rlmppi: {
-      auto m = std::make_unique<MppiPlanner>(name);
-      m->set_policy(std::make_shared<PurePursuitPolicy>());  // replaced by the `prior` at reset()
-      p = std::move(m);
-      break;
-    }
-    default:
-      p = std::make_unique<MppiPlanner>(name);
-  }
-  // the declared default is what the controller reports, so set it through configure()
-  p->mutable_parameters().configure({{"budget", real_time ? kRealTimeBudget : kDenseBudget}}, name);
-  return p;
-}
-
 }  // namespace
 
-PlannerController::PlannerController(std::string name, Algorithm algorithm, bool real_time_budget)
-    : name_(std::move(name)), algorithm_(algorithm) {
+PlannerController::PlannerController(std::string name, std::optional<DensePlannerKind> dense, long long dense_budget)
+    : name_(std::move(name)), kind_(std::move(dense)) {
   parameters_.number("replan_period", 0.2, 0.01, 60.0, "seconds between dense replans (>= 5 Hz by default)")
       .number("sparse_replan_period", 10.0, 0.1, 1000.0, "seconds between sparse replans")
       .number("sparse_deviation", 8.0, 0.5, 1000.0, "metres off the sparse waypoints that force a sparse replan")
@@ -76,15 +56,11 @@ PlannerController::PlannerController(std::string name, Algorithm algorithm, bool
       .string("guidance", "sparse", {"route", "sparse"},
               "what the dense planner follows: MPPI-s waypoints (the paper's hierarchy) or the route's reference path");
   PidTracker::declare(parameters_);
-  if (algorithm_ == Algorithm::rlmppi) {
-    parameters_
-        .string("prior", "pursuit", {},
-                "RL+MPPI's rolled-out policy: \"pursuit\" (pure pursuit of the guidance) or \"teacher\" "
-                "(the trained privileged policy; needs its checkpoint)")
-        .string("prior_checkpoint", "", {}, "the prior's checkpoint (empty: baselines/teacher/seed0/policy.ckpt)");
-  }
-  if (algorithm_ != Algorithm::sparse_only) {
-    dense_ = make_dense(algorithm_, name_, real_time_budget);
+  if (kind_) {
+    if (kind_->declare) kind_->declare(parameters_);
+    dense_ = kind_->make(name_);
+    // the declared default is what the controller reports, so set it through configure()
+    dense_->mutable_parameters().configure({{"budget", dense_budget}}, name_);
     mirror(dense_->parameters(), "dense_", parameters_);
   }
   sparse_ = std::make_unique<SparsePlanner>(name_ + " sparse");
@@ -99,7 +75,7 @@ void PlannerController::reset(const EpisodeContext& context) {
   replan_period_ = parameters_.get_number("replan_period");
   sparse_period_ = parameters_.get_number("sparse_replan_period");
   sparse_deviation_ = parameters_.get_number("sparse_deviation");
-  use_sparse_guidance_ = algorithm_ == Algorithm::sparse_only || parameters_.get_string("guidance") == "sparse";
+  use_sparse_guidance_ = !dense_ || parameters_.get_string("guidance") == "sparse";
   tracker_.configure(parameters_);
   tracker_.reset(context.vehicle, context.control_dt);
 
@@ -108,11 +84,7 @@ void PlannerController::reset(const EpisodeContext& context) {
     dense_->mutable_parameters().configure(extract(parameters_, "dense_", dense_->parameters()), name_);
     grid = Planner::build_grid(*context.terrain, dense_->parameters());
     dense_->reset(grid, vehicle_, derive_seed(context.seed, {1}));
-    if (algorithm_ == Algorithm::rlmppi) {
-      // a new prior per episode: it may hold per-route state (the terrain it reads)
-      static_cast<MppiPlanner&>(*dense_).set_policy(
-          make_rollout_prior(parameters_.get_string("prior"), parameters_.get_string("prior_checkpoint"), context));
-    }
+    if (kind_->prepare) kind_->prepare(*dense_, parameters_, context);
   }
   if (use_sparse_guidance_) {
     sparse_->mutable_parameters().configure(extract(parameters_, "sparse_", sparse_->parameters()), name_);
@@ -139,7 +111,7 @@ void PlannerController::replan_sparse(const ModelState& state, double time) {
   sparse_waypoints_ = std::move(plan.waypoints);
   sparse_time_ = time;
   have_sparse_ = true;
-  if (algorithm_ == Algorithm::sparse_only) {
+  if (!dense_) {
     dense_plan_ = std::move(plan);
     tracker_.set_path(sparse_waypoints_);
   }
@@ -157,7 +129,7 @@ Action PlannerController::act(const Observation& observation) {
     }
     if (due) replan_sparse(state, time);
   }
-  if (algorithm_ == Algorithm::sparse_only) return tracker_.track(observation.state);
+  if (!dense_) return tracker_.track(observation.state);
 
   if (!have_dense_ || time - dense_time_ >= replan_period_ - 1e-9) {
     PlanRequest request;
@@ -179,38 +151,49 @@ Action PlannerController::act(const Observation& observation) {
 
 PlanView PlannerController::plan_view() const {
   PlanView view;
-  view.waypoints = algorithm_ == Algorithm::sparse_only ? sparse_waypoints_ : dense_plan_.waypoints;
+  view.waypoints = dense_ ? dense_plan_.waypoints : sparse_waypoints_;
   for (const ModelState& s : dense_plan_.trajectory) view.predicted_path.push_back({s.x, s.y});
   return view;
 }
 
-void register_planning_controllers(ControllerRegistry& registry) {
-  struct Entry {
-    const char* name;
-    PlannerController::Algorithm algorithm;
-    bool real_time;
-    const char* description;
+DensePlannerKind rl_mppi_planner() {
+  DensePlannerKind kind;
+  kind.make = [](const std::string& name) -> std::unique_ptr<Planner> {
+    auto mppi = std::make_unique<MppiPlanner>(name);
+    mppi->set_policy(std::make_shared<PurePursuitPolicy>());  // replaced by the `prior` at reset()
+    return mppi;
   };
-  using A = PlannerController::Algorithm;
-  const Entry entries[] = {
-      {"mppi-d+pid", A::mppi, false, "dense MPPI on the bicycle model over the terrain, PID tracking its waypoints"},
-      {"cem-d+pid", A::cem, false, "dense cross-entropy planner, PID tracking its waypoints"},
-      {"rlmppi-d+pid", A::rlmppi, false, "dense MPPI seeded by a rolled-out policy (RL+MPPI), PID tracking"},
-      {"mppi-d*+pid", A::mppi, true, "mppi-d+pid under the real-time budget (1/16)"},
-      {"cem-d*+pid", A::cem, true, "cem-d+pid under the real-time budget (1/16)"},
-      {"rlmppi-d*+pid", A::rlmppi, true, "rlmppi-d+pid under the real-time budget (1/16)"},
-      {"mppi-s+pid", A::sparse_only, false, "the sparse global MPPI planner alone, PID tracking its ~40 m waypoints"},
+  kind.declare = [](Parameters& p) {
+    p.string("prior", "pursuit", {},
+             "RL+MPPI's rolled-out policy: \"pursuit\" (pure pursuit of the guidance) or \"teacher\" "
+             "(the trained privileged policy; needs its checkpoint)")
+        .string("prior_checkpoint", "", {}, "the prior's checkpoint (empty: baselines/teacher/seed0/policy.ckpt)");
   };
-  for (const Entry& e : entries) {
-    ControllerFactory f;
-    f.name = e.name;
-    f.description = e.description;
-    const std::string name = e.name;
-    const A algorithm = e.algorithm;
-    const bool real_time = e.real_time;
-    f.create = [name, algorithm, real_time] { return std::make_unique<PlannerController>(name, algorithm, real_time); };
-    registry.add(std::move(f));
-  }
+  kind.prepare = [](Planner& planner, const Parameters& p, const EpisodeContext& context) {
+    // a new prior per episode: it may hold per-route state (the terrain it reads)
+    static_cast<MppiPlanner&>(planner).set_policy(
+        make_rollout_prior(p.get_string("prior"), p.get_string("prior_checkpoint"), context));
+  };
+  return kind;
+}
+
+ControllerFactory planner_controller(std::string name, std::string description, DensePlannerKind dense,
+                                     long long dense_budget) {
+  ControllerFactory f;
+  f.name = name;
+  f.description = std::move(description);
+  f.create = [name = std::move(name), dense = std::move(dense), dense_budget] {
+    return std::make_unique<PlannerController>(name, dense, dense_budget);
+  };
+  return f;
+}
+
+ControllerFactory sparse_planner_controller(std::string name, std::string description) {
+  ControllerFactory f;
+  f.name = name;
+  f.description = std::move(description);
+  f.create = [name = std::move(name)] { return std::make_unique<PlannerController>(name, std::nullopt); };
+  return f;
 }
 
 }  // namespace offroad

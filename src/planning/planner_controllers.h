@@ -1,14 +1,20 @@
 // The model-based controllers: a planner replanned when due, the PID tracker on its waypoints.
 //
-//   mppi-d+pid, cem-d+pid, rlmppi-d+pid     dense planners at the default budget
-//   mppi-d*+pid, cem-d*+pid, rlmppi-d*+pid  the same under the real-time budget (1/16 of it)
-//   mppi-s+pid                               the sparse global planner alone
+// One PlannerController runs every planner controller; what differs between them is the dense
+// planner it builds (DensePlannerKind: MPPI, CEM, MPPI seeded by a policy prior, or none for the
+// sparse planner alone) and that planner's default budget. Each is one line of the list of built-in
+// controllers (src/pipeline/builtin_controllers.cc), made with planner_controller() or
+// sparse_planner_controller(), so a new planner is its Planner subclass (planning/planner.h) and
+// that one line: planner_controller("name", "description", dense_planner<MyPlanner>(), kDenseBudget).
 //
 // Parameters: the dense planner's under the prefix "dense_", the sparse planner's under "sparse_",
-// the tracker's ("tracker_*"), and the controller's own (replan periods, guidance source).
+// the tracker's ("tracker_*"), and the controller's own (replan periods, guidance source, and what
+// the dense planner's kind declares, e.g. RL+MPPI's prior).
 #pragma once
 
+#include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,21 +26,43 @@
 
 namespace offroad {
 
-/// The dense real-time budget is this fraction of the dense default.
+/// The dense planners' default budget (model steps per plan), and the real-time budget, 1/16 of it.
 constexpr long long kDenseBudget = 400000;
 constexpr long long kRealTimeBudget = kDenseBudget / 16;
 
+/// How a planner controller makes and prepares its dense planner.
+struct DensePlannerKind {
+  /// A planner named `name`, with its default parameters.
+  std::function<std::unique_ptr<Planner>(const std::string& name)> make;
+  /// Declares the controller parameters this kind adds (after the tracker's, before the mirrored
+  /// dense_* ones); empty: none.
+  std::function<void(Parameters& controller)> declare;
+  /// Runs at each reset(), after the planner's own reset, with the controller's parameters; empty: nothing.
+  std::function<void(Planner& planner, const Parameters& controller, const EpisodeContext& context)> prepare;
+};
+
+/// A planner class constructible from its name, used as it is.
+template <class P>
+DensePlannerKind dense_planner() {
+  return {[](const std::string& name) -> std::unique_ptr<Planner> { return std::make_unique<P>(name); }, {}, {}};
+}
+
+/// RL+MPPI: MPPI whose rollouts are seeded by a policy prior (planning/rollout_policy.h), chosen by
+/// the controller parameters `prior` and `prior_checkpoint` and made anew for each episode.
+DensePlannerKind rl_mppi_planner();
+
 class PlannerController : public Controller {
  public:
-  enum class Algorithm { mppi, cem, rlmppi, sparse_only };
-  PlannerController(std::string name, Algorithm algorithm, bool real_time_budget);
+  /// `dense`: the dense planner's kind, with `dense_budget` its default budget; std::nullopt: the
+  /// sparse planner alone drives (its waypoints go to the tracker).
+  PlannerController(std::string name, std::optional<DensePlannerKind> dense, long long dense_budget = kDenseBudget);
   std::string name() const override { return name_; }
   ObservationSpec observation_spec() const override { return {}; }
   void reset(const EpisodeContext& context) override;
   Action act(const Observation& observation) override;
   PlanView plan_view() const override;
 
-  /// The dense planner (null for mppi-s+pid) and the sparse one (null unless used).
+  /// The dense planner (null for the sparse planner alone) and the sparse one (null unless used).
   const Planner* dense_planner() const { return dense_.get(); }
   const Planner* sparse_planner() const { return sparse_.get(); }
 
@@ -42,7 +70,7 @@ class PlannerController : public Controller {
   void replan_sparse(const ModelState& state, double time);
 
   std::string name_;
-  Algorithm algorithm_;
+  std::optional<DensePlannerKind> kind_;
   std::unique_ptr<Planner> dense_;
   std::unique_ptr<SparsePlanner> sparse_;
   PidTracker tracker_;
@@ -56,7 +84,11 @@ class PlannerController : public Controller {
   Plan dense_plan_;
 };
 
-/// Adds the seven planner controllers to `registry`.
-void register_planning_controllers(ControllerRegistry& registry);
+/// The registry entry of a controller planning with `dense` at `dense_budget`, the sparse planner's
+/// waypoints as its guidance by default.
+ControllerFactory planner_controller(std::string name, std::string description, DensePlannerKind dense,
+                                     long long dense_budget);
+/// The registry entry of the sparse planner alone, the tracker on its waypoints.
+ControllerFactory sparse_planner_controller(std::string name, std::string description);
 
 }  // namespace offroad

@@ -134,7 +134,7 @@ TEST(TeacherPrior, RlMppiDrivesWithTheTeacherPriorAndNamesWhatItRejects) {
   auto terrain = std::make_shared<const Terrain>(offroad::testing::flat(120.0));
   const Route route = straight_route(30.0);
 
-  auto controller = std::make_shared<PlannerController>("rlmppi-d*+pid", PlannerController::Algorithm::rlmppi, true);
+  auto controller = std::make_shared<PlannerController>("rlmppi-d*+pid", rl_mppi_planner(), kRealTimeBudget);
   controller->mutable_parameters().configure({{"prior", "teacher"}, {"prior_checkpoint", teacher.string()},
                                               {"guidance", "route"}},
                                              "test");
@@ -147,7 +147,7 @@ TEST(TeacherPrior, RlMppiDrivesWithTheTeacherPriorAndNamesWhatItRejects) {
   EpisodeContext context;
   context.route = &route;
   context.terrain = terrain.get();
-  PlannerController unknown("rlmppi-d*+pid", PlannerController::Algorithm::rlmppi, true);
+  PlannerController unknown("rlmppi-d*+pid", rl_mppi_planner(), kRealTimeBudget);
   unknown.mutable_parameters().configure({{"prior", "nonesuch"}}, "test");
   try {
     unknown.reset(context);
@@ -158,7 +158,7 @@ TEST(TeacherPrior, RlMppiDrivesWithTheTeacherPriorAndNamesWhatItRejects) {
     EXPECT_NE(what.find("pursuit"), std::string::npos) << what;
     EXPECT_NE(what.find("teacher"), std::string::npos) << what;
   }
-  PlannerController wrong("rlmppi-d*+pid", PlannerController::Algorithm::rlmppi, true);
+  PlannerController wrong("rlmppi-d*+pid", rl_mppi_planner(), kRealTimeBudget);
   wrong.mutable_parameters().configure({{"prior", "teacher"}, {"prior_checkpoint", student.string()}}, "test");
   try {
     wrong.reset(context);

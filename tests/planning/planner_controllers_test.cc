@@ -6,6 +6,8 @@
 
 #include "offroad/error.h"
 #include "offroad/registry.h"
+#include "planning/cem.h"
+#include "planning/mppi.h"
 #include "planning/planner_controllers.h"
 #include "planning_test_terrains.h"
 
@@ -55,24 +57,60 @@ Loop drive(Controller& c, const Terrain& terrain, double seconds) {
   return out;
 }
 
-TEST(PlannerControllers, RegistersAllSevenAndChecksTheirConfiguration) {
+TEST(PlannerControllers, AFactoryMakesItsPlannerAtItsBudgetAndChecksTheConfiguration) {
   ControllerRegistry registry;
-  register_planning_controllers(registry);
-  std::set<std::string> names;
-  for (const auto& f : registry.factories()) names.insert(f.name);
-  EXPECT_EQ(names, (std::set<std::string>{"mppi-d+pid", "cem-d+pid", "rlmppi-d+pid", "mppi-d*+pid", "cem-d*+pid",
-                                          "rlmppi-d*+pid", "mppi-s+pid"}));
-  auto dense = registry.create("mppi-d+pid");
-  auto real_time = registry.create("mppi-d*+pid");
+  registry.add(planner_controller("dense", "d", dense_planner<MppiPlanner>(), kDenseBudget));
+  registry.add(planner_controller("real-time", "r", dense_planner<MppiPlanner>(), kRealTimeBudget));
+  registry.add(planner_controller("cem", "c", dense_planner<CemPlanner>(), kDenseBudget));
+  registry.add(sparse_planner_controller("sparse", "s"));
+  EXPECT_EQ(registry.factory("dense").description, "d");
+  auto dense = registry.create("dense");
+  auto real_time = registry.create("real-time");
+  EXPECT_EQ(dense->name(), "dense");
   EXPECT_EQ(dense->parameters().get_integer("dense_budget"), 16 * real_time->parameters().get_integer("dense_budget"));
+  EXPECT_EQ(dense->parameters().get_integer("dense_budget"), kDenseBudget);
   EXPECT_EQ(dense->parameters().get_integer("dense_threads"), 1);
-  EXPECT_THROW(registry.create("cem-d+pid", {{"dense_elite_fraction", 0.0}}), InputError);
-  EXPECT_THROW(registry.create("mppi-d+pid", {{"dense_temperature", 0.0}}), InputError);
+  EXPECT_THROW(registry.create("cem", {{"dense_elite_fraction", 0.0}}), InputError);
+  EXPECT_THROW(registry.create("dense", {{"dense_temperature", 0.0}}), InputError);
+  // the sparse planner alone has no dense_* parameters, and only RL+MPPI has a prior
+  EXPECT_THROW(registry.create("sparse", {{"dense_budget", 1000}}), InputError);
+  EXPECT_THROW(registry.create("dense", {{"prior", "pursuit"}}), InputError);
+  EXPECT_EQ(PlannerController("rl", rl_mppi_planner()).parameters().get_string("prior"), "pursuit");
+}
+
+// A planner is its Planner subclass and one line: the controller builds that class, declares its
+// parameters under dense_, hands them over at reset() and plans with it in the loop.
+class CountingPlanner : public CemPlanner {
+ public:
+  explicit CountingPlanner(const std::string& name) : CemPlanner(name) {
+    mutable_parameters().integer("marker", 7, 0, 100, "a parameter only this planner declares");
+  }
+  static inline int optimised = 0;
+
+ protected:
+  void optimise(const PlanRequest& request, const ModelState& start, const RolloutTarget& target) override {
+    ++optimised;
+    CemPlanner::optimise(request, start, target);
+  }
+};
+
+TEST(PlannerControllers, ANewPlannerIsItsClassAndOneRegistrationLine) {
+  ControllerRegistry registry;
+  registry.add(planner_controller("counting", "a new planner", dense_planner<CountingPlanner>(), kRealTimeBudget));
+  auto c = registry.create("counting", {{"dense_marker", 9}, {"guidance", "route"}});
+  EXPECT_EQ(c->parameters().get_integer("dense_marker"), 9);
+  EXPECT_EQ(c->parameters().get_integer("dense_budget"), kRealTimeBudget);
+  const Planner* planner = dynamic_cast<PlannerController&>(*c).dense_planner();
+  ASSERT_NE(dynamic_cast<const CountingPlanner*>(planner), nullptr);
+  CountingPlanner::optimised = 0;
+  drive(*c, testing::corridor_with_boulder(), 1.0);
+  EXPECT_EQ(planner->parameters().get_integer("marker"), 9);
+  EXPECT_EQ(CountingPlanner::optimised, 5);  // 1 s of replans at the default 5 Hz
 }
 
 TEST(PlannerControllers, DenseControllerReplansAtFiveHertzAndPassesTheBoulder) {
   const Terrain terrain = testing::corridor_with_boulder();
-  PlannerController c("mppi-d*+pid", PlannerController::Algorithm::mppi, true);
+  PlannerController c("mppi-d*+pid", dense_planner<MppiPlanner>(), kRealTimeBudget);
   // the corridor's centreline is the guidance, so the dense planner alone must find the way round
   c.mutable_parameters().configure({{"guidance", "route"}}, "test");
   const Loop loop = drive(c, terrain, 9.0);
@@ -88,7 +126,7 @@ TEST(PlannerControllers, SparseControllerEmitsFarApartWaypointsToTheGoal) {
   Route route = corridor_route();
   route.goal = {120, 0};
   route.reference_path = {{0, 0}, {60, 10}, {120, 0}};
-  PlannerController c("mppi-s+pid", PlannerController::Algorithm::sparse_only, false);
+  PlannerController c("mppi-s+pid", std::nullopt);
   EpisodeContext ctx;
   ctx.route = &route;
   ctx.terrain = &terrain;

@@ -1,5 +1,6 @@
-// What `offroad table --retrain` trains and in which order, and how a failed training is reported;
-// the learned rows' seeds in baselines/rows.json and their validation.
+// What `offroad table --retrain` trains and in which order, what --profile means for a table run,
+// and how a failed training is reported; the learned rows' seeds in baselines/rows.json and their
+// validation.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -9,7 +10,7 @@
 
 #include "../temp_dir.h"
 #include "harness/table.h"
-#include "harness/table_training.h"
+#include "pipeline/table_training.h"
 #include "offroad/error.h"
 
 namespace offroad {
@@ -156,6 +157,51 @@ TEST(TableTraining, AFailedRunIsReportedAndTheRestStillRun) {
   EXPECT_NE(r.failures[2].find((dir / "nonexistent" / "policy.ckpt").string()), std::string::npos) << r.failures[2];
   EXPECT_NE(log.str().find("[train 3/3] FAILED: bc seed 0"), std::string::npos) << log.str();
   EXPECT_NE(error_of([&] { run_table_training(jobs, "huge", log); }).find("huge"), std::string::npos);
+}
+
+TEST(TableTraining, TheQuickProfileTrainsIntoTheOutputFolderOnOneRouteUnlessTold) {
+  TableConfig config;
+  config.out_dir = "some/out";
+  Retrain mode = Retrain::none;
+  apply_table_profile("full", false, config, mode);
+  EXPECT_EQ(mode, Retrain::none);
+  EXPECT_EQ(config.routes, -1);
+  EXPECT_TRUE(config.baselines_dir.empty());
+
+  apply_table_profile("quick", false, config, mode);
+  EXPECT_EQ(mode, Retrain::missing);
+  EXPECT_EQ(config.routes, 1);
+  EXPECT_EQ(config.baselines_dir, fs::path("some/out") / "baselines");
+
+  // what the command line gave stays: --routes, --baselines, --retrain all
+  TableConfig given;
+  given.routes = 3;
+  given.baselines_dir = "mine";
+  Retrain all = Retrain::all;
+  apply_table_profile("quick", true, given, all);
+  EXPECT_EQ(all, Retrain::all);
+  EXPECT_EQ(given.routes, 3);
+  EXPECT_EQ(given.baselines_dir, fs::path("mine"));
+
+  EXPECT_NE(error_of([&] { apply_table_profile("huge", false, config, mode); }).find("\"huge\""), std::string::npos);
+}
+
+TEST(TableTraining, ATrainingStepRefusesAShardAndSkipsWhenNothingIsMissing) {
+  const fs::path dir = test::temp_dir("table_training/step");
+  std::ofstream(dir / "rows.json") << R"({"rows": [{"name": "mine", "controller": "ppo", "method": "ppo"}]})";
+  TableConfig config;
+  config.rows_file = dir / "rows.json";
+  config.rows = "mine";
+  config.baselines_dir = dir / "baselines";
+  config.shard = parse_shard("1/2");
+  std::ostringstream log;
+  EXPECT_NE(error_of([&] { train_table_rows(config, Retrain::missing, "quick", log); }).find("--retrain with --shard"),
+            std::string::npos);
+  // nothing to train: the shard runs, and no training is started
+  const TableTrainingResult none = train_table_rows(config, Retrain::none, "quick", log);
+  EXPECT_EQ(none.trained, 0);
+  EXPECT_TRUE(none.failures.empty());
+  EXPECT_TRUE(log.str().empty());
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-#include "harness/table_training.h"
+#include "pipeline/table_training.h"
 
 #include <algorithm>
 #include <chrono>
@@ -76,6 +76,14 @@ std::vector<TrainingJob> plan_table_training(const std::vector<TableRow>& rows, 
   return jobs;
 }
 
+void apply_table_profile(const std::string& profile, bool routes_given, TableConfig& config, Retrain& mode) {
+  if (profile == "full") return;
+  if (profile != "quick") throw InputError("--profile: expected quick or full, not \"" + profile + "\"");
+  if (config.baselines_dir.empty()) config.baselines_dir = config.out_dir / "baselines";
+  if (!routes_given) config.routes = 1;
+  if (mode == Retrain::none) mode = Retrain::missing;
+}
+
 TableTrainingResult run_table_training(const std::vector<TrainingJob>& jobs, const std::string& profile,
                                        std::ostream& log, StopRequest* stop) {
   learning::train_profile(profile);  // an unknown profile fails before any work
@@ -126,6 +134,14 @@ TableTrainingResult run_table_training(const std::vector<TrainingJob>& jobs, con
     }
   }
   return result;
+}
+
+TableTrainingResult train_table_rows(const TableConfig& config, Retrain mode, const std::string& profile,
+                                     std::ostream& log) {
+  const auto jobs = plan_table_training(table_rows(config), table_baselines(config), mode);
+  if (jobs.empty()) return {};
+  if (!config.shard.whole()) throw InputError("--retrain with --shard: train first (without --shard), then run the shards");
+  return run_table_training(jobs, profile, log);
 }
 
 }  // namespace offroad
