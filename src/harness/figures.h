@@ -1,5 +1,6 @@
 // The pictures of a comparison table: per suite, a map of every route with each row's driven path
-// (OUT/routes_<suite>.png), and the learned methods' learning curves (OUT/learning_curves.png).
+// (OUT/routes_<suite>.png), and the learned methods' learning curves (OUT/learning_curves.png). They
+// are drawn with the primitives of harness/plot.h.
 #pragma once
 
 #include <filesystem>
@@ -14,10 +15,6 @@
 #include "terrain/terrain_map.h"
 
 namespace offroad {
-
-/// A distinct colour (BGR) for row or method `index`: 16 hand-picked colours, then hues spread by
-/// the golden angle.
-cv::Scalar figure_colour(size_t index);
 
 struct RouteMapStyle {
   int columns = 4;            ///< panels per line
@@ -39,7 +36,7 @@ struct RouteMapFigure {
 
 /// Draws a suite's routes in a grid of square panels, min(columns, routes) wide: each the route's
 /// terrain map (terrain_map.h) around the bounding box of its reference path, start and goal (plus
-/// margin_m), with every record's trajectory as a polyline in its row's colour (figure_colour(row)),
+/// margin_m), with every record's trajectory as a polyline in its row's colour (plot::colour(row)),
 /// ending in a filled dot (success) or an X (any other outcome), captioned with the route id. The
 /// figure is min(columns, routes) * (panel_pixels + 12) + 12 pixels wide; above the panels are a
 /// title and a legend (row colours with their success counts, the route and terrain key).
@@ -84,7 +81,7 @@ std::vector<MethodCurves> read_learning_curves(const std::filesystem::path& base
 /// Two panels, episodic return and success rate against environment steps: one colour per method,
 /// each seed thin and, with several seeds, their mean on a common env-step grid (where every seed
 /// has data) thick (a single seed is drawn thick); the legend says each method's seed count.
-/// `colour_of` gives a method its figure_colour index (its row in a table, so that a method has the
+/// `colour_of` gives a method its plot::colour index (its row in a table, so that a method has the
 /// same colour on the route maps); the other methods take the next unused indices. Throws
 /// InputError when `methods` is empty.
 cv::Mat render_learning_curves(const std::vector<MethodCurves>& methods,

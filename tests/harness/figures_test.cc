@@ -10,6 +10,7 @@
 
 #include "../temp_dir.h"
 #include "harness/figures.h"
+#include "harness/plot.h"
 #include "harness/run_files.h"
 #include "harness/table.h"
 #include "offroad/error.h"
@@ -91,23 +92,15 @@ TEST(RouteMaps, EachRowsPathIsDrawnInItsColourOnItsRoutesPanel) {
   for (const Probe& probe : {Probe{0, {-40, -20}, 0}, Probe{0, {0, -40}, 1}, Probe{1, {20, 0}, 0}}) {
     const cv::Vec3b drawn = pixel_at(written, figure.panels[probe.panel].projection, probe.world);
     const cv::Vec3b under = pixel_at(plain.image, plain.panels[probe.panel].projection, probe.world);
-    EXPECT_LE(channel_gap(drawn, figure_colour(probe.row)), 3) << "panel " << probe.panel << " at " << probe.world.x << "," << probe.world.y;
-    EXPECT_GT(channel_gap(under, figure_colour(probe.row)), 40) << "the plain map already had the row's colour there";
+    EXPECT_LE(channel_gap(drawn, plot::colour(probe.row)), 3) << "panel " << probe.panel << " at " << probe.world.x << "," << probe.world.y;
+    EXPECT_GT(channel_gap(under, plot::colour(probe.row)), 40) << "the plain map already had the row's colour there";
   }
   // the unknown route's record drew nothing: route 2's panel has no row-1 colour on its (0, 0)..(5, 5)
   const cv::Vec3b off = pixel_at(written, figure.panels[1].projection, {5, 5});
-  EXPECT_GT(channel_gap(off, figure_colour(1)), 40);
+  EXPECT_GT(channel_gap(off, plot::colour(1)), 40);
 
   EXPECT_THROW(render_route_maps(Suite{"empty", "test", {}}, {}, {}), InputError);
   EXPECT_THROW(render_route_maps(suite, {"only one label"}, records), InputError);
-}
-
-TEST(FigureColours, TwentyFourRowsGetTwentyFourDistinctColours) {
-  for (size_t i = 0; i < 24; ++i)  // the bundled table has 21 rows
-    for (size_t j = 0; j < i; ++j) {
-      const cv::Scalar a = figure_colour(i), b = figure_colour(j);
-      EXPECT_GT(std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]), 60) << i << " vs " << j;
-    }
 }
 
 void write_text(const fs::path& file, const std::string& text) {
@@ -143,7 +136,7 @@ TEST(LearningCurves, ReadsEverySeedOfEveryMethodAndDrawsThem) {
   const cv::Mat image = cv::imread(file.string(), cv::IMREAD_COLOR);
   ASSERT_FALSE(image.empty());
   // two seeds: the mean is drawn in the method's colour, the seeds in a lighter one
-  const cv::Scalar colour = figure_colour(0);
+  const cv::Scalar colour = plot::colour(0);
   int mean_pixels = 0;
   for (int y = 0; y < image.rows; ++y)
     for (int x = 0; x < image.cols; ++x) mean_pixels += channel_gap(image.at<cv::Vec3b>(y, x), colour) <= 2;
@@ -153,7 +146,7 @@ TEST(LearningCurves, ReadsEverySeedOfEveryMethodAndDrawsThem) {
   int row_pixels = 0, default_pixels = 0;
   for (int y = 0; y < recoloured.rows; ++y)
     for (int x = 0; x < recoloured.cols; ++x) {
-      row_pixels += channel_gap(recoloured.at<cv::Vec3b>(y, x), figure_colour(3)) <= 2;
+      row_pixels += channel_gap(recoloured.at<cv::Vec3b>(y, x), plot::colour(3)) <= 2;
       default_pixels += channel_gap(recoloured.at<cv::Vec3b>(y, x), colour) <= 2;
     }
   EXPECT_GT(row_pixels, 500);
