@@ -8,7 +8,6 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
-#include <map>
 #include <mutex>
 #include <optional>
 #include <sstream>
@@ -21,6 +20,7 @@
 #include "harness/mpi_shard.h"
 #include "harness/plugins.h"
 #include "harness/run_info.h"
+#include "harness/run_store.h"
 #include "offroad/error.h"
 #include "scenario/suite.h"
 #include "terrain/generator.h"
@@ -31,27 +31,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// One entry of a run's deterministic episode list: route-major, then repeats.
-struct Job {
-  int route_index;
-  std::string route_id;
-  uint64_t seed;
-};
-
-std::vector<Job> episode_list(const std::vector<std::string>& route_ids, int repeats, uint64_t seed) {
-  std::vector<Job> jobs;
-  for (size_t r = 0; r < route_ids.size(); ++r)
-    for (int k = 0; k < repeats; ++k) jobs.push_back({static_cast<int>(r), route_ids[r], seed + static_cast<uint64_t>(k)});
-  return jobs;
-}
-
 std::string hex64(uint64_t value) {
   char text[17];
   std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(value));
   return text;
 }
-
-std::string episode_name(const Job& job) { return job.route_id + " seed " + std::to_string(job.seed); }
 
 // Everything that decides an episode's outcome; two runs with equal options produce equal records.
 nlohmann::json episode_options_json(const EpisodeOptions& options) {
@@ -88,39 +72,6 @@ nlohmann::json make_summary(const nlohmann::json& identity, const std::vector<Ep
   return s;
 }
 
-// The episode list recorded in a run.json, read through the one JSON reader.
-std::vector<Job> recorded_episode_list(const JsonField& identity) {
-  std::vector<std::string> route_ids;
-  const JsonField ids = identity["route_ids"];
-  for (size_t i = 0; i < ids.size(); ++i) route_ids.push_back(ids.at(i).string());
-  const int repeats = static_cast<int>(identity["repeats"].integer(1, 1 << 20));
-  return episode_list(route_ids, repeats, identity["seed"].unsigned_integer());
-}
-
-using EpisodeKey = std::pair<int, uint64_t>;
-
-std::map<EpisodeKey, size_t> index_episodes(const std::vector<Job>& jobs) {
-  std::map<EpisodeKey, size_t> index;
-  for (size_t j = 0; j < jobs.size(); ++j) index[{jobs[j].route_index, jobs[j].seed}] = j;
-  return index;
-}
-
-// The job a recorded episode is, by identity (route index and seed, then route id and controller).
-size_t match_record(const EpisodeRecord& record, const std::vector<Job>& jobs, const std::map<EpisodeKey, size_t>& index,
-                    const std::string& controller, const std::string& where) {
-  const auto it = index.find({record.route_index, record.seed});
-  if (it == index.end())
-    throw InputError(where + ": episode " + record.route + " (route_index " + std::to_string(record.route_index) +
-                     ") seed " + std::to_string(record.seed) + " is not part of this run");
-  const Job& job = jobs[it->second];
-  if (record.route != job.route_id)
-    throw InputError(where + ": route_index " + std::to_string(record.route_index) + " is route \"" + job.route_id +
-                     "\" in this run, the record says \"" + record.route + "\"");
-  if (record.controller != controller)
-    throw InputError(where + ": controller \"" + record.controller + "\", this run's is \"" + controller + "\"");
-  return it->second;
-}
-
 // A reset that throws InputError is a controller that cannot run at all (its checkpoint is missing,
 // truncated or of the wrong role): one reset before the first episode turns that into one error
 // instead of an episode's controller_error each. Other faults stay each episode's own.
@@ -153,18 +104,12 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
     throw InputError("--shard " + config.shard.name() + ": expected i/N with 0 <= i < N");
   if (config.resume && config.out_dir.empty()) throw InputError("--resume needs the output folder of the run to continue");
   if (config.resume && config.overwrite) throw InputError("--resume and --overwrite: give one (continue the run, or replace it)");
-  const fs::path run_file = config.out_dir / "run.json";
+  const RunStore store(eval_run_kind(), config.out_dir);
   nlohmann::json recorded_run;
   if (config.resume) {
-    std::error_code ec;
-    if (!fs::exists(run_file, ec))
-      throw InputError("--resume " + config.out_dir.string() + ": no run.json there, so nothing to resume (not an "
-                       "`offroad eval --out` folder, or one written before resume existed)");
-    recorded_run = JsonDocument::load(run_file).json();
-    const nlohmann::json* plugins = recorded_run.contains("run") ? &recorded_run["run"] : nullptr;
-    require_recorded_controller(config.controller, registry,
-                                plugins && plugins->is_object() ? plugins->value("plugins", nlohmann::json()) : nlohmann::json(),
-                                run_file.string());
+    recorded_run = store.resumed_identity();
+    require_recorded_controller(config.controller, registry, RunStore::recorded_plugins(recorded_run),
+                                store.identity_file().string());
   }
   const auto probe_controller = registry.create(config.controller, config.controller_config);  // throws on bad name/config
   const Suite suite = load_suite(config.suite);
@@ -182,7 +127,7 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
 
   std::vector<std::string> route_ids;
   for (int r = 0; r < n_routes; ++r) route_ids.push_back(suite.routes[r].id);
-  const std::vector<Job> jobs = episode_list(route_ids, config.repeats, config.seed);
+  const EpisodeList jobs(route_ids, config.repeats, config.seed);
   const std::string controller_name = probe_controller->name();
   nlohmann::json identity = {{"kind", "eval"},
                              {"controller", config.controller},
@@ -203,26 +148,18 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
 
   // what an interrupted run already recorded
   const fs::path episodes_path = config.out_dir / "episodes.jsonl";
-  std::vector<std::optional<EpisodeRecord>> slots(jobs.size());
+  RecordedEpisodes recorded(jobs);
   if (config.resume) {
-    check_same_run(recorded_run, identity, run_file.string());
-    const EpisodeLog log = read_episode_log(episodes_path);
-    const auto index = index_episodes(jobs);
-    std::vector<int> line_of(jobs.size(), 0);
-    for (size_t i = 0; i < log.records.size(); ++i) {
-      const std::string where = episodes_path.string() + ":" + std::to_string(log.lines[i]);
-      const size_t j = match_record(log.records[i], jobs, index, controller_name, where);
-      if (!owned(j)) {
-        // an MPI run's file holds every rank's episodes; each rank keeps its own
-        if (group.size > 1) continue;
-        throw InputError(where + ": episode " + episode_name(jobs[j]) + " is not in shard " + shard.name());
-      }
-      if (slots[j])
-        throw InputError(where + ": episode " + episode_name(jobs[j]) + " is recorded twice (also on line " +
-                         std::to_string(line_of[j]) + ")");
-      slots[j] = log.records[i];
-      line_of[j] = log.lines[i];
-    }
+    store.check_resumes(recorded_run, identity);
+    std::optional<std::string> controller = controller_name;
+    const EpisodeLog log = recorded.read(episodes_path, controller, RecordedEpisodes::Twice::in_the_run,
+                                         [&](size_t j, const std::string& where) {
+                                           if (owned(j)) return true;
+                                           // an MPI run's file holds every rank's episodes; each rank keeps its own
+                                           if (group.size > 1) return false;
+                                           throw InputError(where + ": episode " + jobs[j].name() +
+                                                            " is not in shard " + shard.name());
+                                         });
     // a kill in the middle of a write left a partial last line: drop it before appending after it
     if (log.dropped_partial_line && writes_files) write_file_atomic(episodes_path, log.complete_text);
   }
@@ -232,7 +169,7 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
   for (size_t j = 0; j < jobs.size(); ++j) {
     if (!owned(j)) continue;
     ++expected;
-    if (!slots[j]) todo.push_back(j);
+    if (!recorded.has(j)) todo.push_back(j);
   }
   const size_t already = expected - todo.size();
 
@@ -257,14 +194,7 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
 
   std::optional<AppendFile> episodes_file;
   if (writes_files) {
-    if (!config.resume) {
-      // a replaced run's files go first, so an interrupted replacement never mixes two runs
-      std::error_code ec;
-      for (const char* name : {"run.json", "episodes.jsonl", "summary.json"}) fs::remove(config.out_dir / name, ec);
-      nlohmann::json recorded = identity;
-      recorded["run"] = run_info();
-      write_file_atomic(run_file, recorded.dump(2) + "\n");
-    }
+    if (!config.resume) store.start(identity);
     episodes_file.emplace(episodes_path, config.resume ? AppendFile::Mode::append : AppendFile::Mode::truncate);
   }
 
@@ -290,7 +220,7 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
       }
     } running(config.stop ? &config.stop->running : nullptr);
     const size_t j = todo[t];
-    const Job& job = jobs[j];
+    const EpisodeJob& job = jobs[j];
     const Route& route = suite.routes[job.route_index];
     EpisodeRecord record;
     // the world itself failed (e.g. a model that does not compile): record it, keep the run going
@@ -342,7 +272,7 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
                    outcome_name(record.outcome), record.completion, record.mean_speed, eta);
     }
     if (config.on_episode) config.on_episode(record);
-    slots[j] = std::move(record);
+    recorded.set(j, std::move(record));
   });
   if (episodes_file && write_error.empty()) {
     try {
@@ -352,9 +282,7 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
     }
   }
   if (!write_error.empty()) {
-    size_t kept = 0;
-    for (const auto& slot : slots) kept += slot.has_value();
-    throw InputError(write_error + "; the run stopped with " + std::to_string(kept) + " episodes recorded in " +
+    throw InputError(write_error + "; the run stopped with " + std::to_string(recorded.count()) + " episodes recorded in " +
                      episodes_path.string() + " (free space, then continue with --resume " + config.out_dir.string() +
                      ")");
   }
@@ -363,22 +291,21 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
   if (group.size > 1) {
     std::vector<std::string> mine;
     for (size_t j = 0; j < jobs.size(); ++j)
-      if (slots[j]) mine.push_back(to_json(*slots[j]).dump());
+      if (recorded.has(j)) mine.push_back(to_json(*recorded.slot(j)).dump());
     const std::vector<std::string> all = gather_lines_at_root(mine);
     if (group.rank != 0) {
       result.secondary_rank = true;
     } else {
-      const auto index = index_episodes(jobs);
       for (size_t i = 0; i < all.size(); ++i) {
         const std::string where = "record " + std::to_string(i) + " gathered from the MPI ranks";
-        const EpisodeRecord record = record_from_json(JsonDocument::parse(all[i], where).json(), where);
-        slots[match_record(record, jobs, index, controller_name, where)] = record;
+        EpisodeRecord record = record_from_json(JsonDocument::parse(all[i], where).json(), where);
+        const size_t j = jobs.match(record, controller_name, where);
+        recorded.set(j, std::move(record));
       }
       expected = jobs.size();
     }
   }
-  for (auto& slot : slots)
-    if (slot) result.records.push_back(std::move(*slot));
+  result.records = recorded.take_all();
   result.episodes_expected = static_cast<int>(expected);
   result.partial = result.records.size() < expected;
   result.metrics = compute_metrics(result.records);
@@ -396,53 +323,21 @@ EvalResult run_evaluation(const EvalConfig& config, const ControllerRegistry& re
 }
 
 EvalResult merge_evaluations(const fs::path& out, const std::vector<fs::path>& shard_dirs) {
-  if (shard_dirs.empty()) throw InputError("merge: give the output folders of the shards to merge");
-  std::vector<nlohmann::json> identities;
-  for (const auto& dir : shard_dirs) {
-    nlohmann::json identity = JsonDocument::load(dir / "run.json").json();
-    if (!identity.is_object() || identity.value("kind", "") != "eval")
-      throw InputError((dir / "run.json").string() + ": not the run.json of an `offroad eval` folder");
-    identity.erase("shard");
-    identities.push_back(std::move(identity));
-  }
-  nlohmann::json identity = identities[0];
-  identity.erase("run");
-  for (size_t i = 1; i < identities.size(); ++i) {
-    nlohmann::json other = identities[i];
-    other.erase("run");
-    const std::string field = first_difference(other, identity);
-    if (!field.empty())
-      throw InputError((shard_dirs[i] / "run.json").string() + ": not the same run as " + shard_dirs[0].string() +
-                       " (they differ in " + (field == "." ? std::string("everything") : field) + ")");
-  }
-  const std::vector<Job> jobs = recorded_episode_list(JsonField(identity, (shard_dirs[0] / "run.json").string(), ""));
-  const auto index = index_episodes(jobs);
+  const nlohmann::json identity = shards_identity(eval_run_kind(), shard_dirs);
+  const EpisodeList jobs =
+      EpisodeList::recorded(JsonField(identity, (shard_dirs[0] / eval_run_kind().file).string(), ""));
+  RecordedEpisodes recorded(jobs);
   // records carry the controller instance's name(), which run.json does not: every record must agree
-  std::string controller;
-  std::vector<std::optional<EpisodeRecord>> slots(jobs.size());
-  std::vector<std::string> recorded_at(jobs.size());
+  std::optional<std::string> controller;
   int jobs_total = 0;
   for (const auto& dir : shard_dirs) {
-    const fs::path file = dir / "episodes.jsonl";
-    const EpisodeLog log = read_episode_log(file);
-    for (size_t i = 0; i < log.records.size(); ++i) {
-      const std::string where = file.string() + ":" + std::to_string(log.lines[i]);
-      if (controller.empty()) controller = log.records[i].controller;
-      const size_t j = match_record(log.records[i], jobs, index, controller, where);
-      if (slots[j])
-        throw InputError("merge: episode " + episode_name(jobs[j]) + " is recorded twice, at " + recorded_at[j] +
-                         " and at " + where);
-      slots[j] = log.records[i];
-      recorded_at[j] = where;
-    }
+    recorded.read(dir / "episodes.jsonl", controller, RecordedEpisodes::Twice::across_shards);
     const fs::path summary_file = dir / "summary.json";
     std::error_code ec;
     if (fs::exists(summary_file, ec))
       jobs_total += static_cast<int>(JsonDocument::load(summary_file).root().integer_or("jobs", 0, 0, 1 << 20));
   }
-  std::vector<std::string> missing;
-  for (size_t j = 0; j < jobs.size(); ++j)
-    if (!slots[j]) missing.push_back(episode_name(jobs[j]));
+  const std::vector<std::string> missing = recorded.missing();
   if (!missing.empty()) {
     std::string names;
     for (size_t i = 0; i < std::min<size_t>(missing.size(), 5); ++i) names += (i ? ", " : "") + missing[i];
@@ -452,13 +347,11 @@ EvalResult merge_evaluations(const fs::path& out, const std::vector<fs::path>& s
                      "shards with --resume first");
   }
   EvalResult result;
-  for (auto& slot : slots) result.records.push_back(std::move(*slot));
+  result.records = recorded.take_all();
   result.episodes_expected = static_cast<int>(jobs.size());
   result.metrics = compute_metrics(result.records);
   result.summary = make_summary(identity, result.records, jobs.size(), std::max(jobs_total, 1), result.metrics);
-  nlohmann::json recorded = identity;
-  recorded["run"] = run_info();
-  write_file_atomic(out / "run.json", recorded.dump(2) + "\n");
+  RunStore(eval_run_kind(), out).start(identity);
   write_episode_log(out / "episodes.jsonl", result.records);
   write_file_atomic(out / "summary.json", result.summary.dump(2) + "\n");
   return result;

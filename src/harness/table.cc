@@ -17,6 +17,7 @@
 #include "harness/mpi_shard.h"
 #include "harness/plugins.h"
 #include "harness/run_info.h"
+#include "harness/run_store.h"
 #include "offroad/error.h"
 #include "scenario/suite.h"
 
@@ -380,23 +381,17 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
                              {"seed", config.seed}, {"baselines", baselines.string()}};
   if (!config.shard.whole()) identity["shard"] = {{"index", config.shard.index}, {"count", config.shard.count}};
   const ProcessGroup group = process_group();
-  const std::filesystem::path run_file = config.out_dir / "table_run.json";
+  const RunStore store(table_run_kind(), config.out_dir);
   if (config.resume && config.overwrite) throw InputError("--resume and --overwrite: give one (continue the table, or replace it)");
   if (config.resume) {
-    std::error_code ec;
-    if (!std::filesystem::exists(run_file, ec))
-      throw InputError("--resume " + config.out_dir.string() + ": no table_run.json there, so nothing to resume");
-    const nlohmann::json recorded = JsonDocument::load(run_file).json();
-    const nlohmann::json* info = recorded.contains("run") ? &recorded["run"] : nullptr;
-    const nlohmann::json plugins =
-        info && info->is_object() ? info->value("plugins", nlohmann::json()) : nlohmann::json();
-    for (const auto& row : rows) require_recorded_controller(row.controller, registry, plugins, run_file.string());
-    check_same_run(recorded, identity, run_file.string());
+    const nlohmann::json recorded = store.resumed_identity();
+    const nlohmann::json plugins = RunStore::recorded_plugins(recorded);
+    for (const auto& row : rows)
+      require_recorded_controller(row.controller, registry, plugins, store.identity_file().string());
+    store.check_resumes(recorded, identity);
   } else if (group.rank == 0) {
     if (!config.overwrite) refuse_to_replace_run(config.out_dir, /*resumable=*/true);
-    nlohmann::json recorded = identity;
-    recorded["run"] = run_info();
-    write_file_atomic(run_file, recorded.dump(2) + "\n");
+    store.start(identity);
   }
 
   TableResult result;
@@ -523,25 +518,8 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
 }
 
 TableResult merge_tables(const std::filesystem::path& out, const std::vector<std::filesystem::path>& shard_dirs) {
-  if (shard_dirs.empty()) throw InputError("merge: give the output folders of the shards to merge");
-  nlohmann::json identity;
-  for (size_t i = 0; i < shard_dirs.size(); ++i) {
-    const auto file = shard_dirs[i] / "table_run.json";
-    nlohmann::json other = JsonDocument::load(file).json();
-    if (!other.is_object() || other.value("kind", "") != "table")
-      throw InputError(file.string() + ": not the table_run.json of an `offroad table` folder");
-    other.erase("shard");
-    other.erase("run");
-    if (i == 0) {
-      identity = other;
-      continue;
-    }
-    const std::string field = first_difference(other, identity);
-    if (!field.empty())
-      throw InputError(file.string() + ": not the same table as " + shard_dirs[0].string() + " (they differ in " +
-                       (field == "." ? std::string("everything") : field) + ")");
-  }
-  const JsonField fields(identity, (shard_dirs[0] / "table_run.json").string(), "");
+  const nlohmann::json identity = shards_identity(table_run_kind(), shard_dirs);
+  const JsonField fields(identity, (shard_dirs[0] / table_run_kind().file).string(), "");
   const std::string name = fields["name"].string();
   // the shards' own tables hold the rows' labels, paper numbers and errors
   std::vector<nlohmann::json> shard_tables;
@@ -624,9 +602,7 @@ TableResult merge_tables(const std::filesystem::path& out, const std::vector<std
                  {"suites", identity["suites"]},
                  {"baselines", baselines.string()},
                  {"rows", json_rows}};
-  nlohmann::json recorded = identity;
-  recorded["run"] = run_info();
-  write_file_atomic(out / "table_run.json", recorded.dump(2) + "\n");
+  RunStore(table_run_kind(), out).start(identity);
   const auto base = out / name;
   result.markdown = write_table_files(result.json, base);
   result.files_written = base.string() + ".{md,json,csv}";
