@@ -48,7 +48,7 @@ set(OFFROAD_INSTALL_DATA_DIR "${CMAKE_INSTALL_PREFIX}/share/offroad")
 
 # One object library per concern (src/<area>/CMakeLists.txt), in data-flow order, all compiled into
 # one shared library, liboffroad.so: the CLI, the tests, the benchmarks and every plugin link that
-# one copy, so a plugin's ControllerRegistry::add and the harness's default_registry() are the same
+# one copy, so a plugin's ControllerRegistry::add and the pipeline's default_registry() are the same
 # functions with the same statics.
 # The order is also the layering: an area includes and links only areas before it, those it
 # declares in its offroad_area(DEPENDS ...) (cmake/OffroadLayers.cmake; the test layer_order).

@@ -1,5 +1,5 @@
 // The controller registry: a name -> factory table, filled with the built-in controllers in one
-// explicit list (src/harness/builtin_controllers.cc) and extended by plugins (docs/plugins.md).
+// explicit list (src/pipeline/builtin_controllers.cc) and extended by plugins (docs/plugins.md).
 #pragma once
 
 #include <functional>
