@@ -2,12 +2,9 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <functional>
-#include <iomanip>
 #include <map>
-#include <sstream>
 
 #include "core/json_reader.h"
 #include "core/paths.h"
@@ -18,248 +15,13 @@
 #include "harness/plugins.h"
 #include "harness/run_info.h"
 #include "harness/run_store.h"
+#include "harness/table_report.h"
 #include "offroad/error.h"
 #include "scenario/suite.h"
 
 namespace offroad {
 
 namespace {
-std::string fixed(double v, int precision) {
-  std::ostringstream os;
-  os << std::fixed << std::setprecision(precision) << v;
-  return os.str();
-}
-
-/// The paper's numbers for a row, or null.
-nlohmann::json paper_numbers(const nlohmann::json& paper_tables, const nlohmann::json& ref) {
-  if (ref.is_null()) return nullptr;
-  const auto table = ref.value("table", "");
-  if (!paper_tables.contains(table)) return nullptr;
-  for (const auto& row : paper_tables[table])
-    if (row.value("planner", "") == ref.value("planner", "") && row.value("controller", "") == ref.value("controller", ""))
-      return row;
-  return nullptr;
-}
-}  // namespace
-
-std::vector<TableRow> load_table_rows() { return load_table_rows(data_path("baselines/rows.json")); }
-
-std::vector<TableRow> load_table_rows(const std::filesystem::path& file) {
-  const JsonDocument doc = JsonDocument::load(file);
-  const JsonField rows = doc.root()["rows"];
-  std::vector<TableRow> out;
-  for (size_t i = 0; i < rows.size(); ++i) {
-    const JsonField r = rows.at(i);
-    r.expect_only({"name", "label", "controller", "config", "sets", "paper", "method", "seeds", "checkpoint_key", "folder", "train"});
-    TableRow row;
-    row.name = r["name"].string();
-    row.label = r.string_or("label", row.name);
-    row.controller = r["controller"].string();
-    if (auto c = r.find("config")) {
-      if (!c->is_object()) c->fail("expected an object");
-      row.config = c->raw();
-    }
-    if (auto s = r.find("sets"))
-      for (size_t k = 0; k < s->size(); ++k) row.sets.push_back(s->at(k).string());
-    if (auto p = r.find("paper")) row.paper = p->raw();
-    row.method = r.string_or("method", "");
-    row.checkpoint_key = r.string_or("checkpoint_key", "checkpoint");
-    row.folder = r.string_or("folder", row.method);
-    if (!row.method.empty() && (row.folder.empty() || row.folder.find('/') != std::string::npos || row.folder[0] == '.'))
-      r["folder"].fail("expected a folder name under baselines/ (no '/', not starting with '.')");
-    if (auto t = r.find("train")) {
-      if (row.method.empty()) t->fail("train options without a method");
-      t->expect_only({"student_base", "student_sensor", "student_guidance", "teacher_base"});
-      row.student_base = t->string_or("student_base", "");
-      row.student_sensor = t->string_or("student_sensor", "");
-      row.student_guidance = t->string_or("student_guidance", "");
-      const std::string guidance = t->string_or("student_guidance", "sparse");
-      if (guidance != "sparse" && guidance != "dense") (*t)["student_guidance"].fail("must be \"sparse\" or \"dense\"");
-      row.teacher_base = t->string_or("teacher_base", "");
-      for (const char* key : {"student_base", "teacher_base"}) {
-        const std::string v = t->string_or(key, "none");
-        if (v != "none" && v != "pid") (*t)[key].fail("must be \"none\" or \"pid\"");
-      }
-      const std::string sensor = t->string_or("student_sensor", "depth");
-      if (sensor != "depth" && sensor != "height_patch") (*t)["student_sensor"].fail("must be \"depth\" or \"height_patch\"");
-    }
-    if (auto s = r.find("seeds")) {
-      if (row.method.empty()) (*s).fail("seeds without a method: only a learned row has checkpoints per seed");
-      if (s->size() == 0) (*s).fail("expected at least one seed");
-      for (size_t k = 0; k < s->size(); ++k) {
-        const uint64_t seed = s->at(k).unsigned_integer();
-        if (std::find(row.seeds.begin(), row.seeds.end(), seed) != row.seeds.end())
-          s->at(k).fail("seed " + std::to_string(seed) + " is listed twice");
-        row.seeds.push_back(seed);
-      }
-    } else if (!row.method.empty()) {
-      row.seeds = {0};
-    }
-    if (!row.method.empty() && row.config.contains(row.checkpoint_key))
-      r["config"].fail("sets \"" + row.checkpoint_key + "\", which the table sets for the row's method \"" + row.method +
-                       "\" (<baselines>/" + row.method + "/seed<S>/policy.ckpt)");
-    for (const auto& existing : out)
-      if (existing.name == row.name) r["name"].fail("duplicate row \"" + row.name + "\"");
-    out.push_back(std::move(row));
-  }
-  return out;
-}
-
-std::filesystem::path table_checkpoint(const std::filesystem::path& baselines, const std::string& folder, uint64_t seed) {
-  return baselines / folder / ("seed" + std::to_string(seed)) / "policy.ckpt";
-}
-
-std::string table_row_folder(const TableRow& row) { return row.folder.empty() ? row.method : row.folder; }
-
-std::vector<TableRowRun> table_row_runs(const TableRow& row, const std::filesystem::path& baselines) {
-  if (row.method.empty()) return {{"", row.config, std::nullopt}};
-  std::vector<TableRowRun> runs;
-  for (const uint64_t seed : row.seeds) {
-    TableRowRun run{"seed" + std::to_string(seed), row.config, seed};
-    run.config[row.checkpoint_key] = table_checkpoint(baselines, table_row_folder(row), seed).string();
-    runs.push_back(std::move(run));
-  }
-  return runs;
-}
-
-std::vector<TableRow> select_rows(const std::vector<TableRow>& rows, const std::string& selector) {
-  if (selector.empty() || selector == "all") return rows;
-  std::vector<TableRow> out;
-  for (const auto& r : rows)
-    for (const auto& s : r.sets)
-      if (s == selector) out.push_back(r);
-  if (!out.empty()) return out;
-  std::stringstream ss(selector);
-  std::string name;
-  while (std::getline(ss, name, ',')) {
-    bool found = false;
-    for (const auto& r : rows)
-      if (r.name == name) {
-        out.push_back(r);
-        found = true;
-      }
-    if (!found) {
-      std::string known;
-      for (const auto& r : rows) known += (known.empty() ? "" : ", ") + r.name;
-      throw InputError("--rows: unknown row or row set \"" + name + "\" (rows: " + known + ")");
-    }
-  }
-  return out;
-}
-
-namespace {
-// The table's markdown and csv from its json; writes <base>.{md,json,csv} and returns the markdown.
-// A row whose every episode ended as controller_error did not run at all (a missing checkpoint, a
-// controller that throws on every call): its zeros would read as measured results, so the table
-// reports it as failed instead, with the first episode's message.
-std::string unusable_row_reason(const std::vector<EpisodeRecord>& records) {
-  if (records.empty()) return {};
-  for (const EpisodeRecord& r : records)
-    if (r.outcome != Outcome::controller_error) return {};
-  return "every episode ended as controller_error (" + records.front().route + ": " + records.front().detail + ")";
-}
-
-// One (row, suite) cell's json: the metrics of every episode of the row's runs pooled (for a
-// learned row, routes x seeds: the 95% intervals are over all of them) and, for a learned row, the
-// per-seed means with their mean and sample std across seeds.
-nlohmann::json category_json(const std::vector<TableRowRun>& runs, const std::vector<std::vector<EpisodeRecord>>& per_run) {
-  std::vector<EpisodeRecord> pooled;
-  for (const auto& records : per_run) pooled.insert(pooled.end(), records.begin(), records.end());
-  nlohmann::json j = to_json(compute_metrics(pooled));
-  if (runs.empty() || !runs.front().seed) return j;
-  nlohmann::json seeds = {{"count", runs.size()}, {"seed", nlohmann::json::array()}};
-  std::vector<Metrics> each;
-  for (size_t v = 0; v < runs.size(); ++v) {
-    seeds["seed"].push_back(*runs[v].seed);
-    each.push_back(compute_metrics(per_run[v]));
-  }
-  const auto stats = [&](const char* key, Estimate Metrics::*field) {
-    std::vector<double> values;
-    for (const Metrics& m : each) values.push_back((m.*field).mean);
-    double mean = 0, var = 0;
-    for (double v : values) mean += v / values.size();
-    for (double v : values) var += (v - mean) * (v - mean);
-    const double sd = values.size() > 1 ? std::sqrt(var / (values.size() - 1)) : 0.0;
-    seeds[key] = {{"per_seed", values}, {"mean", mean}, {"std", sd}};
-  };
-  stats("success_rate", &Metrics::success_rate);
-  stats("completion", &Metrics::completion);
-  stats("mean_speed", &Metrics::mean_speed);
-  stats("time_per_decision_ms", &Metrics::time_per_decision_ms);
-  j["seeds"] = seeds;
-  return j;
-}
-
-std::string write_table_files(const nlohmann::json& table, const std::filesystem::path& base) {
-  const int repeats = table["repeats"].get<int>();
-  const std::vector<std::string> suites = table["suites"].get<std::vector<std::string>>();
-  std::ostringstream md, csv;
-  const auto& run = table["run"];
-  md << "# offroad-bench comparison table\n\n"
-     << "- revision `" << run["git_revision"].get<std::string>() << "`, " << run["date"].get<std::string>() << "\n"
-     << "- machine: " << run["machine"].get<std::string>() << "\n"
-     << "- command: `" << run["command"].get<std::string>() << "`\n"
-     << "- " << repeats << " episode(s) per route; intervals are 95% (Wilson for sr, Student-t otherwise); "
-     << "a learned row with several seeds shows the mean ± std across seeds, then the interval over all its "
-     << "episodes (routes x seeds); paper numbers (BeamNG) in parentheses: compare shapes, not values.\n\n";
-  md << "| row | seeds |";
-  for (const auto& s : suites) md << " " << s << " sr | cp | ms |";
-  md << " ti (ms) |\n|---|---|";
-  for (size_t i = 0; i < suites.size(); ++i) md << "---|---|---|";
-  md << "---|\n";
-  csv << "row,controller,category,seeds,episodes,sr,sr_low,sr_high,cp,cp_low,cp_high,ms,ms_low,ms_high,sr_seed_std,"
-         "cp_seed_std,ms_seed_std,ti_ms,paper_sr,paper_cp,paper_ms,error\n";
-  for (const auto& jr : table["rows"]) {
-    const int seed_count = jr.contains("seeds") ? static_cast<int>(jr["seeds"].size()) : 0;
-    md << "| " << jr["label"].get<std::string>() << " | " << (seed_count ? std::to_string(seed_count) : "-") << " |";
-    double ti_sum = 0;
-    int ti_n = 0;
-    for (const auto& s : suites) {
-      const auto& paper = jr["paper"];
-      const bool has_paper = paper.is_object() && paper.contains(s);
-      auto paper_cell = [&](const char* key, int precision) {
-        return has_paper ? " (" + fixed(paper[s][key].get<double>(), precision) + ")" : std::string();
-      };
-      if (!jr["categories"].contains(s)) {
-        md << " - | - | - |";
-        csv << jr["name"].get<std::string>() << "," << jr["controller"].get<std::string>() << "," << s << ","
-            << seed_count << ",0,,,,,,,,,,,,,,,,\"" << jr.value("error", std::string()) << "\"\n";
-        continue;
-      }
-      const auto& m = jr["categories"][s];
-      const bool several = m.contains("seeds") && m["seeds"]["count"].get<int>() > 1;
-      auto est = [&](const char* key, int precision) {
-        const auto& e = m[key];
-        return fixed(e["mean"].get<double>(), precision) +
-               (several ? " ± " + fixed(m["seeds"][key]["std"].get<double>(), precision) : std::string()) + " [" +
-               fixed(e["low"].get<double>(), precision) + ", " + fixed(e["high"].get<double>(), precision) + "]";
-      };
-      md << " " << est("success_rate", 2) << paper_cell("sr", 2) << " | " << est("completion", 2)
-         << paper_cell("cp", 2) << " | " << est("mean_speed", 1) << paper_cell("ms", 2) << " |";
-      ti_sum += m["time_per_decision_ms"]["mean"].get<double>();
-      ++ti_n;
-      csv << jr["name"].get<std::string>() << "," << jr["controller"].get<std::string>() << "," << s << ","
-          << seed_count << "," << m["episodes"].get<int>();
-      for (const char* key : {"success_rate", "completion", "mean_speed"})
-        csv << "," << m[key]["mean"].get<double>() << "," << m[key]["low"].get<double>() << ","
-            << m[key]["high"].get<double>();
-      for (const char* key : {"success_rate", "completion", "mean_speed"}) {
-        csv << ",";
-        if (m.contains("seeds")) csv << m["seeds"][key]["std"].get<double>();
-      }
-      csv << "," << m["time_per_decision_ms"]["mean"].get<double>();
-      for (const char* key : {"sr", "cp", "ms"}) csv << "," << (has_paper ? fixed(paper[s][key].get<double>(), 2) : "");
-      csv << ",\n";
-    }
-    md << " " << (ti_n ? fixed(ti_sum / ti_n, 3) : "-") << " |\n";
-    if (jr.contains("error")) md << "| ↳ **" << jr["name"].get<std::string>() << " failed**: " << jr["error"].get<std::string>() << " |\n";
-  }
-  write_file_atomic(base.string() + ".md", md.str());
-  write_file_atomic(base.string() + ".json", table.dump(2) + "\n");
-  write_file_atomic(base.string() + ".csv", csv.str());
-  return md.str();
-}
-
 std::filesystem::path row_run_dir(const std::filesystem::path& table_dir, const std::string& row,
                                   const TableRowRun& run, const std::string& suite) {
   return run.folder.empty() ? table_dir / "runs" / row / suite : table_dir / "runs" / row / run.folder / suite;
@@ -310,35 +72,7 @@ std::string write_table_figures(const std::filesystem::path& out_dir, const std:
 }
 }  // namespace
 
-namespace {
-std::vector<TableRow> all_table_rows(const TableConfig& config) {
-  std::vector<TableRow> all_rows = load_table_rows();
-  if (!config.rows_file.empty()) {
-    for (auto& extra : load_table_rows(config.rows_file)) {
-      for (const auto& r : all_rows)
-        if (r.name == extra.name)
-          throw InputError(config.rows_file.string() + ": row \"" + extra.name +
-                           "\" is already a row of baselines/rows.json; choose another name");
-      all_rows.push_back(std::move(extra));
-    }
-  }
-  return all_rows;
-}
-
-nlohmann::json row_identity(const TableRow& row) {
-  nlohmann::json j = {{"name", row.name}, {"controller", row.controller}, {"config", row.config}};
-  if (!row.method.empty()) {
-    j["method"] = row.method, j["seeds"] = row.seeds, j["checkpoint_key"] = row.checkpoint_key, j["folder"] = table_row_folder(row);
-    if (!row.student_base.empty()) j["student_base"] = row.student_base;
-    if (!row.student_sensor.empty()) j["student_sensor"] = row.student_sensor;
-    if (!row.student_guidance.empty()) j["student_guidance"] = row.student_guidance;
-    if (!row.teacher_base.empty()) j["teacher_base"] = row.teacher_base;
-  }
-  return j;
-}
-}  // namespace
-
-std::vector<TableRow> table_rows(const TableConfig& config) { return select_rows(all_table_rows(config), config.rows); }
+std::vector<TableRow> table_rows(const TableConfig& config) { return select_rows(all_table_rows(config.rows_file), config.rows); }
 
 std::filesystem::path table_baselines(const TableConfig& config) {
   return config.baselines_dir.empty() ? data_path("baselines") : config.baselines_dir;
@@ -350,21 +84,13 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
   if (config.routes == 0 || config.routes < -1) throw InputError("--routes must be >= 1 (got " + std::to_string(config.routes) + ")");
   if (config.shard.count < 1 || config.shard.index < 0 || config.shard.index >= config.shard.count)
     throw InputError("--shard " + config.shard.name() + ": expected i/N with 0 <= i < N");
-  const std::vector<TableRow> all_rows = all_table_rows(config);
+  const std::vector<TableRow> all_rows = all_table_rows(config.rows_file);
   const std::vector<TableRow> rows = select_rows(all_rows, config.rows);
   const std::filesystem::path baselines = table_baselines(config);
   std::vector<std::vector<TableRowRun>> row_runs;
   for (const auto& row : rows) row_runs.push_back(table_row_runs(row, baselines));
   const nlohmann::json paper_tables = JsonDocument::load(data_path("baselines/paper_tables.json")).json();
-  std::string name = config.name;
-  if (name.empty()) {
-    bool is_set = false;
-    for (const auto& r : all_rows)
-      for (const auto& s : r.sets) is_set = is_set || s == config.rows;
-    name = config.rows.empty() || config.rows == "all" ? "table" : is_set ? config.rows : "table_custom";
-    for (auto& c : name)
-      if (c == '-') c = '_';
-  }
+  const std::string name = config.name.empty() ? default_table_name(all_rows, config.rows) : config.name;
   // each suite's episode count, so every (row, suite) run knows where its episodes sit in the
   // table's episode list: shards then balance across the whole table, not within each run
   std::vector<size_t> suite_episodes;
@@ -375,7 +101,7 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
   }
 
   nlohmann::json identity_rows = nlohmann::json::array();
-  for (const auto& row : rows) identity_rows.push_back(row_identity(row));
+  for (const auto& row : rows) identity_rows.push_back(table_row_identity(row));
   nlohmann::json identity = {{"kind", "table"}, {"name", name},       {"rows", identity_rows},
                              {"suites", config.suites}, {"routes", config.routes}, {"repeats", config.repeats},
                              {"seed", config.seed}, {"baselines", baselines.string()}};
@@ -471,7 +197,7 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
     for (size_t k = 0; k < config.suites.size(); ++k) {
       if (category[k].empty()) continue;
       if (std::find(finished[k].begin(), finished[k].end(), 0) != finished[k].end()) continue;
-      categories[category[k]] = category_json(runs, got[k]);
+      categories[category[k]] = table_cell_json(runs, got[k]);
       for (const auto& run_records : got[k])
         records[k][row_index].insert(records[k][row_index].end(), run_records.begin(), run_records.end());
     }
@@ -588,7 +314,7 @@ TableResult merge_tables(const std::filesystem::path& out, const std::vector<std
       }
       if (!usable) break;
       if (per_run.size() != row_runs.size()) continue;
-      jr["categories"][category] = category_json(row_runs, per_run);
+      jr["categories"][category] = table_cell_json(row_runs, per_run);
       for (const auto& run_records : per_run) records[k][i].insert(records[k][i].end(), run_records.begin(), run_records.end());
     }
     json_rows.push_back(jr);

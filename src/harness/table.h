@@ -1,10 +1,11 @@
-// `offroad table`: rows (baselines/rows.json) x the three test suites -> OUT/<name>.{md,json,csv},
-// with the paper's numbers (baselines/paper_tables.json) beside ours, and its pictures
-// (harness/figures.h): OUT/routes_<suite>.png and OUT/learning_curves.png.
+// `offroad table`: rows (baselines/rows.json, harness/table_rows.h) x the three test suites, each
+// (row, seed, suite) an evaluation folder of the run store (harness/run_store.h) under OUT/runs/ ->
+// the report OUT/<name>.{md,json,csv} (harness/table_report.h), with the paper's numbers
+// (baselines/paper_tables.json) beside ours, and its pictures (harness/figures.h):
+// OUT/routes_<suite>.png and OUT/learning_curves.png.
 #pragma once
 
 #include <filesystem>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,52 +14,10 @@
 #include "harness/evaluation.h"
 #include "harness/run_files.h"
 #include "harness/stop_request.h"
+#include "harness/table_rows.h"
 #include "offroad/registry.h"
 
 namespace offroad {
-
-struct TableRow {
-  std::string name;
-  std::string label;
-  std::string controller;
-  nlohmann::json config = nlohmann::json::object();
-  std::vector<std::string> sets;
-  nlohmann::json paper;  ///< {"table", "planner", "controller"} or null
-  /// A row of a learned method: the training method (`offroad train METHOD`) whose checkpoints
-  /// <baselines>/<method>/seed<S>/policy.ckpt the row evaluates, one run per seed, the checkpoint
-  /// given to the controller as config[checkpoint_key]. Empty: the row needs no checkpoint.
-  std::string method;
-  std::vector<uint64_t> seeds;               ///< with a method: the seeds to evaluate (default {0})
-  std::string checkpoint_key = "checkpoint"; ///< the controller parameter that takes the file
-  /// The folder under <baselines> that holds the seeds (default: the method's name); an ablation of
-  /// a method gets its own, e.g. "tadpo-res".
-  std::string folder;
-  /// `offroad train` options of the row's training (--retrain): {"student_base": "none|pid",
-  /// "student_sensor": "depth|height_patch", "student_guidance": "sparse|dense", "teacher_base":
-  /// "none|pid"}; empty: the profile's.
-  std::string student_base, student_sensor, student_guidance, teacher_base;
-};
-
-/// One evaluation run of a row: a row without a method has one; a learned row has one per seed.
-struct TableRowRun {
-  std::string folder;   ///< under runs/<row>/: "" (no method) or "seed<S>"
-  nlohmann::json config;
-  std::optional<uint64_t> seed;
-};
-
-/// A row's runs, its checkpoints taken from `baselines` (the bundled baselines/ by default).
-std::vector<TableRowRun> table_row_runs(const TableRow& row, const std::filesystem::path& baselines);
-/// The checkpoint of a seed: <baselines>/<folder>/seed<S>/policy.ckpt.
-std::filesystem::path table_checkpoint(const std::filesystem::path& baselines, const std::string& folder, uint64_t seed);
-/// A learned row's folder under <baselines>: TableRow::folder, or the method's name.
-std::string table_row_folder(const TableRow& row);
-
-/// Loads baselines/rows.json. Throws InputError naming the file and field.
-std::vector<TableRow> load_table_rows();
-/// Loads a rows file in the format of baselines/rows.json (e.g. a plugin author's own rows).
-std::vector<TableRow> load_table_rows(const std::filesystem::path& file);
-/// Selects rows by "all", a set name ("model-based", ...), or a comma-separated list of row names.
-std::vector<TableRow> select_rows(const std::vector<TableRow>& rows, const std::string& selector);
 
 struct TableConfig {
   std::string rows = "all";
@@ -107,7 +66,7 @@ struct TableResult {
 };
 
 /// The rows a table of this config evaluates: baselines/rows.json plus config.rows_file, selected
-/// by config.rows. Throws InputError naming the file, field or row.
+/// by config.rows (harness/table_rows.h). Throws InputError naming the file, field or row.
 std::vector<TableRow> table_rows(const TableConfig& config);
 /// config.baselines_dir, or the bundled baselines/ when it is empty.
 std::filesystem::path table_baselines(const TableConfig& config);

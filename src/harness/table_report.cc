@@ -1,0 +1,135 @@
+#include "harness/table_report.h"
+
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+#include "core/paths.h"
+#include "harness/metrics.h"
+
+namespace offroad {
+
+namespace {
+std::string fixed(double v, int precision) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(precision) << v;
+  return os.str();
+}
+}  // namespace
+
+nlohmann::json paper_numbers(const nlohmann::json& paper_tables, const nlohmann::json& ref) {
+  if (ref.is_null()) return nullptr;
+  const auto table = ref.value("table", "");
+  if (!paper_tables.contains(table)) return nullptr;
+  for (const auto& row : paper_tables[table])
+    if (row.value("planner", "") == ref.value("planner", "") && row.value("controller", "") == ref.value("controller", ""))
+      return row;
+  return nullptr;
+}
+
+std::string unusable_row_reason(const std::vector<EpisodeRecord>& records) {
+  if (records.empty()) return {};
+  for (const EpisodeRecord& r : records)
+    if (r.outcome != Outcome::controller_error) return {};
+  return "every episode ended as controller_error (" + records.front().route + ": " + records.front().detail + ")";
+}
+
+nlohmann::json table_cell_json(const std::vector<TableRowRun>& runs, const std::vector<std::vector<EpisodeRecord>>& per_run) {
+  std::vector<EpisodeRecord> pooled;
+  for (const auto& records : per_run) pooled.insert(pooled.end(), records.begin(), records.end());
+  nlohmann::json j = to_json(compute_metrics(pooled));
+  if (runs.empty() || !runs.front().seed) return j;
+  nlohmann::json seeds = {{"count", runs.size()}, {"seed", nlohmann::json::array()}};
+  std::vector<Metrics> each;
+  for (size_t v = 0; v < runs.size(); ++v) {
+    seeds["seed"].push_back(*runs[v].seed);
+    each.push_back(compute_metrics(per_run[v]));
+  }
+  const auto stats = [&](const char* key, Estimate Metrics::*field) {
+    std::vector<double> values;
+    for (const Metrics& m : each) values.push_back((m.*field).mean);
+    double mean = 0, var = 0;
+    for (double v : values) mean += v / values.size();
+    for (double v : values) var += (v - mean) * (v - mean);
+    const double sd = values.size() > 1 ? std::sqrt(var / (values.size() - 1)) : 0.0;
+    seeds[key] = {{"per_seed", values}, {"mean", mean}, {"std", sd}};
+  };
+  stats("success_rate", &Metrics::success_rate);
+  stats("completion", &Metrics::completion);
+  stats("mean_speed", &Metrics::mean_speed);
+  stats("time_per_decision_ms", &Metrics::time_per_decision_ms);
+  j["seeds"] = seeds;
+  return j;
+}
+
+std::string write_table_files(const nlohmann::json& table, const std::filesystem::path& base) {
+  const int repeats = table["repeats"].get<int>();
+  const std::vector<std::string> suites = table["suites"].get<std::vector<std::string>>();
+  std::ostringstream md, csv;
+  const auto& run = table["run"];
+  md << "# offroad-bench comparison table\n\n"
+     << "- revision `" << run["git_revision"].get<std::string>() << "`, " << run["date"].get<std::string>() << "\n"
+     << "- machine: " << run["machine"].get<std::string>() << "\n"
+     << "- command: `" << run["command"].get<std::string>() << "`\n"
+     << "- " << repeats << " episode(s) per route; intervals are 95% (Wilson for sr, Student-t otherwise); "
+     << "a learned row with several seeds shows the mean ± std across seeds, then the interval over all its "
+     << "episodes (routes x seeds); paper numbers (BeamNG) in parentheses: compare shapes, not values.\n\n";
+  md << "| row | seeds |";
+  for (const auto& s : suites) md << " " << s << " sr | cp | ms |";
+  md << " ti (ms) |\n|---|---|";
+  for (size_t i = 0; i < suites.size(); ++i) md << "---|---|---|";
+  md << "---|\n";
+  csv << "row,controller,category,seeds,episodes,sr,sr_low,sr_high,cp,cp_low,cp_high,ms,ms_low,ms_high,sr_seed_std,"
+         "cp_seed_std,ms_seed_std,ti_ms,paper_sr,paper_cp,paper_ms,error\n";
+  for (const auto& jr : table["rows"]) {
+    const int seed_count = jr.contains("seeds") ? static_cast<int>(jr["seeds"].size()) : 0;
+    md << "| " << jr["label"].get<std::string>() << " | " << (seed_count ? std::to_string(seed_count) : "-") << " |";
+    double ti_sum = 0;
+    int ti_n = 0;
+    for (const auto& s : suites) {
+      const auto& paper = jr["paper"];
+      const bool has_paper = paper.is_object() && paper.contains(s);
+      auto paper_cell = [&](const char* key, int precision) {
+        return has_paper ? " (" + fixed(paper[s][key].get<double>(), precision) + ")" : std::string();
+      };
+      if (!jr["categories"].contains(s)) {
+        md << " - | - | - |";
+        csv << jr["name"].get<std::string>() << "," << jr["controller"].get<std::string>() << "," << s << ","
+            << seed_count << ",0,,,,,,,,,,,,,,,,\"" << jr.value("error", std::string()) << "\"\n";
+        continue;
+      }
+      const auto& m = jr["categories"][s];
+      const bool several = m.contains("seeds") && m["seeds"]["count"].get<int>() > 1;
+      auto est = [&](const char* key, int precision) {
+        const auto& e = m[key];
+        return fixed(e["mean"].get<double>(), precision) +
+               (several ? " ± " + fixed(m["seeds"][key]["std"].get<double>(), precision) : std::string()) + " [" +
+               fixed(e["low"].get<double>(), precision) + ", " + fixed(e["high"].get<double>(), precision) + "]";
+      };
+      md << " " << est("success_rate", 2) << paper_cell("sr", 2) << " | " << est("completion", 2)
+         << paper_cell("cp", 2) << " | " << est("mean_speed", 1) << paper_cell("ms", 2) << " |";
+      ti_sum += m["time_per_decision_ms"]["mean"].get<double>();
+      ++ti_n;
+      csv << jr["name"].get<std::string>() << "," << jr["controller"].get<std::string>() << "," << s << ","
+          << seed_count << "," << m["episodes"].get<int>();
+      for (const char* key : {"success_rate", "completion", "mean_speed"})
+        csv << "," << m[key]["mean"].get<double>() << "," << m[key]["low"].get<double>() << ","
+            << m[key]["high"].get<double>();
+      for (const char* key : {"success_rate", "completion", "mean_speed"}) {
+        csv << ",";
+        if (m.contains("seeds")) csv << m["seeds"][key]["std"].get<double>();
+      }
+      csv << "," << m["time_per_decision_ms"]["mean"].get<double>();
+      for (const char* key : {"sr", "cp", "ms"}) csv << "," << (has_paper ? fixed(paper[s][key].get<double>(), 2) : "");
+      csv << ",\n";
+    }
+    md << " " << (ti_n ? fixed(ti_sum / ti_n, 3) : "-") << " |\n";
+    if (jr.contains("error")) md << "| ↳ **" << jr["name"].get<std::string>() << " failed**: " << jr["error"].get<std::string>() << " |\n";
+  }
+  write_file_atomic(base.string() + ".md", md.str());
+  write_file_atomic(base.string() + ".json", table.dump(2) + "\n");
+  write_file_atomic(base.string() + ".csv", csv.str());
+  return md.str();
+}
+
+}  // namespace offroad
