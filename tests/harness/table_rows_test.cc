@@ -1,0 +1,125 @@
+// The table's rows (harness/table_rows.h) and its report (harness/table_report.h) on their own: a
+// rows file added to the bundled rows, what names a table's files, a row's identity and runs, a
+// cell's seeds, and the files written from a table's json.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "../input_error_of.h"
+#include "../temp_dir.h"
+#include "core/paths.h"
+#include "harness/table_report.h"
+#include "harness/table_rows.h"
+
+namespace offroad {
+namespace {
+
+namespace fs = std::filesystem;
+using test::input_error_of;
+
+TEST(TableRows, ARowsFileExtendsTheBundledRowsUnderNewNames) {
+  const fs::path dir = test::temp_dir("table_rows/extra");
+  const size_t bundled = load_table_rows().size();
+  std::ofstream(dir / "mine.json") << R"({"rows": [{"name": "mine", "controller": "pid", "sets": ["own-set"]}]})";
+  const auto all = all_table_rows(dir / "mine.json");
+  ASSERT_EQ(all.size(), bundled + 1);
+  EXPECT_EQ(all.back().name, "mine");
+  EXPECT_EQ(all_table_rows("").size(), bundled);
+  std::ofstream(dir / "clash.json") << R"({"rows": [{"name": "mppi-d+pid", "controller": "pid"}]})";
+  EXPECT_EQ(input_error_of([&] { all_table_rows(dir / "clash.json"); }),
+            (dir / "clash.json").string() +
+                ": row \"mppi-d+pid\" is already a row of baselines/rows.json; choose another name");
+
+  EXPECT_EQ(default_table_name(all, "all"), "table");
+  EXPECT_EQ(default_table_name(all, ""), "table");
+  EXPECT_EQ(default_table_name(all, "model-based"), "model_based");
+  EXPECT_EQ(default_table_name(all, "own-set"), "own_set");
+  EXPECT_EQ(default_table_name(all, "mine,pid"), "table_custom");
+}
+
+TEST(TableRows, ALearnedRowRunsOncePerSeedWithItsCheckpoint) {
+  const fs::path dir = test::temp_dir("table_rows/learned");
+  std::ofstream(dir / "rows.json") << R"({"rows": [
+      {"name": "res", "controller": "tadpo", "method": "tadpo", "seeds": [2, 0], "folder": "tadpo-res",
+       "train": {"student_base": "pid"}},
+      {"name": "plain", "controller": "pid", "config": {"tracker_lookahead": 4}}]})";
+  const auto rows = load_table_rows(dir / "rows.json");
+  const auto runs = table_row_runs(rows[0], "base");
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(runs[0].folder, "seed2");
+  EXPECT_EQ(runs[0].config["checkpoint"], (fs::path("base") / "tadpo-res" / "seed2" / "policy.ckpt").string());
+  EXPECT_EQ(*runs[1].seed, 0u);
+  const auto plain = table_row_runs(rows[1], "base");
+  ASSERT_EQ(plain.size(), 1u);
+  EXPECT_EQ(plain[0].folder, "");
+  EXPECT_FALSE(plain[0].seed);
+
+  const nlohmann::json learned = table_row_identity(rows[0]);
+  EXPECT_EQ(learned["seeds"], nlohmann::json::array({2, 0}));
+  EXPECT_EQ(learned["folder"], "tadpo-res");
+  EXPECT_EQ(learned["student_base"], "pid");
+  EXPECT_FALSE(learned.contains("teacher_base"));
+  EXPECT_EQ(table_row_identity(rows[1]),
+            (nlohmann::json{{"name", "plain"}, {"controller", "pid"}, {"config", {{"tracker_lookahead", 4}}}}));
+}
+
+EpisodeRecord finished(const std::string& route, bool success, Outcome failure = Outcome::timeout) {
+  EpisodeRecord r;
+  r.route = route;
+  r.outcome = success ? Outcome::success : failure;
+  r.completion = success ? 1.0 : 0.5;
+  r.detail = success ? "" : "it broke";
+  return r;
+}
+
+TEST(TableReport, ACellPoolsItsRunsAndSpreadsTheSeeds) {
+  const std::vector<TableRowRun> seeds = {{"seed0", nullptr, 0}, {"seed1", nullptr, 1}};
+  const nlohmann::json cell =
+      table_cell_json(seeds, {{finished("a", true), finished("b", true)}, {finished("a", true), finished("b", false)}});
+  EXPECT_EQ(cell["episodes"], 4);
+  EXPECT_DOUBLE_EQ(cell["success_rate"]["mean"].get<double>(), 0.75);
+  EXPECT_EQ(cell["seeds"]["seed"], nlohmann::json::array({0, 1}));
+  EXPECT_EQ(cell["seeds"]["success_rate"]["per_seed"], nlohmann::json::array({1.0, 0.5}));
+  EXPECT_DOUBLE_EQ(cell["seeds"]["success_rate"]["std"].get<double>(), std::sqrt(0.125));
+  // a row without seeds has no spread
+  EXPECT_FALSE(table_cell_json({{"", nullptr, std::nullopt}}, {{finished("a", true)}}).contains("seeds"));
+
+  EXPECT_EQ(unusable_row_reason({}), "");
+  EXPECT_EQ(unusable_row_reason({finished("a", false, Outcome::controller_error), finished("b", false)}), "");
+  EXPECT_EQ(unusable_row_reason({finished("a", false, Outcome::controller_error)}),
+            "every episode ended as controller_error (a: it broke)");
+
+  const nlohmann::json paper = {{"t1", {{{"planner", "p"}, {"controller", "c"}, {"hybrid", {{"sr", 0.5}}}}}}};
+  EXPECT_EQ(paper_numbers(paper, {{"table", "t1"}, {"planner", "p"}, {"controller", "c"}})["hybrid"]["sr"], 0.5);
+  EXPECT_TRUE(paper_numbers(paper, {{"table", "t1"}, {"planner", "p"}, {"controller", "x"}}).is_null());
+  EXPECT_TRUE(paper_numbers(paper, nullptr).is_null());
+}
+
+TEST(TableReport, TheFilesAreWrittenFromTheTablesJson) {
+  const fs::path dir = test::temp_dir("table_report/files");
+  const nlohmann::json cell = table_cell_json({{"", nullptr, std::nullopt}}, {{finished("a", true), finished("b", false)}});
+  const nlohmann::json table = {
+      {"run", {{"git_revision", "abc"}, {"date", "today"}, {"machine", "here"}, {"command", "offroad table"}}},
+      {"repeats", 1},
+      {"suites", {"hybrid", "slopes"}},
+      {"rows",
+       {{{"name", "r"}, {"label", "Row"}, {"controller", "pid"}, {"paper", {{"hybrid", {{"sr", 0.25}, {"cp", 0.5}, {"ms", 2.0}}}}},
+         {"categories", {{"hybrid", cell}}}},
+        {{"name", "bad"}, {"label", "Bad"}, {"controller", "x"}, {"paper", nullptr}, {"categories", nlohmann::json::object()},
+         {"error", "no such controller"}}}}};
+  const std::string md = write_table_files(table, dir / "t");
+  EXPECT_EQ(read_file(dir / "t.md"), md);
+  EXPECT_NE(md.find("| Row | - | 0.50 [0."), std::string::npos) << md;
+  EXPECT_NE(md.find("(0.25)"), std::string::npos) << md;
+  EXPECT_NE(md.find("| Bad | - | - | - | - | - | - | - | - |"), std::string::npos) << md;
+  EXPECT_NE(md.find("**bad failed**: no such controller"), std::string::npos) << md;
+  EXPECT_EQ(nlohmann::json::parse(read_file(dir / "t.json")), table);
+  const std::string csv = read_file(dir / "t.csv");
+  EXPECT_NE(csv.find("\nr,pid,hybrid,0,2,0.5,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("\nr,pid,slopes,0,0,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("\"no such controller\""), std::string::npos) << csv;
+}
+
+}  // namespace
+}  // namespace offroad
