@@ -1,6 +1,6 @@
 // The table's rows (harness/table_rows.h) and its report (harness/table_report.h) on their own: a
-// rows file added to the bundled rows, what names a table's files, a row's identity and runs, a
-// cell's seeds, and the files written from a table's json.
+// rows file checked and added to the bundled rows, what names a table's files, a row's identity and
+// runs, a cell's seeds, and the files written from a table's json.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -36,6 +36,43 @@ TEST(TableRows, ARowsFileExtendsTheBundledRowsUnderNewNames) {
   EXPECT_EQ(default_table_name(all, "model-based"), "model_based");
   EXPECT_EQ(default_table_name(all, "own-set"), "own_set");
   EXPECT_EQ(default_table_name(all, "mine,pid"), "table_custom");
+}
+
+TEST(TableRows, ARowsFileIsCheckedAndALearnedRowRunsEachOfItsSeeds) {
+  const fs::path dir = test::temp_dir("table_rows/checked");
+  const auto load = [&](const std::string& text) {
+    std::ofstream(dir / "rows.json") << text;
+    return input_error_of([&] { load_table_rows(dir / "rows.json"); });
+  };
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "pid", "seeds": [0]}]})").find("seeds without a method"),
+            std::string::npos);
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "seeds": [0, 0]}]})").find("listed twice"),
+            std::string::npos);
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "seeds": []}]})").find("at least one"),
+            std::string::npos);
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "folder": "../x"}]})").find("folder"),
+            std::string::npos);
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "train": {"student_base": "mlp"}}]})")
+                .find("student_base"),
+            std::string::npos);
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "train": {"lr": 1}}]})").find("lr"),
+            std::string::npos);
+  const std::string sets =
+      load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "config": {"checkpoint": "x"}}]})");
+  EXPECT_NE(sets.find("rows.json"), std::string::npos) << sets;
+  EXPECT_NE(sets.find("\"checkpoint\""), std::string::npos) << sets;
+  // a learned row's runs: one per seed, each reading its own checkpoint
+  const auto row = select_rows(load_table_rows(), "tadpo").front();
+  const auto runs = table_row_runs(row, "/b");
+  ASSERT_EQ(runs.size(), row.seeds.size());
+  EXPECT_EQ(runs[0].folder, "seed" + std::to_string(row.seeds[0]));
+  EXPECT_EQ(runs[0].config["checkpoint"], "/b/tadpo/seed" + std::to_string(row.seeds[0]) + "/policy.ckpt");
+  const auto planner = table_row_runs(select_rows(load_table_rows(), "mppi-d+pid").front(), "/b");
+  ASSERT_EQ(planner.size(), 1u);
+  EXPECT_EQ(planner[0].folder, "");
+  EXPECT_FALSE(planner[0].seed.has_value());
+  const auto prior = table_row_runs(select_rows(load_table_rows(), "rlmppi-d+pid").front(), "/b");
+  EXPECT_EQ(prior[0].config["prior_checkpoint"], "/b/teacher/seed0/policy.ckpt");
 }
 
 TEST(TableRows, ALearnedRowRunsOncePerSeedWithItsCheckpoint) {

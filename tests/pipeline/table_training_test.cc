@@ -4,10 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <functional>
 #include <fstream>
 #include <sstream>
 
+#include "../input_error_of.h"
 #include "../temp_dir.h"
 #include "harness/table.h"
 #include "pipeline/table_training.h"
@@ -17,6 +17,7 @@ namespace offroad {
 namespace {
 
 namespace fs = std::filesystem;
+using test::input_error_of;
 
 void touch(const fs::path& file) {
   fs::create_directories(file.parent_path());
@@ -27,15 +28,6 @@ std::vector<std::string> names(const std::vector<TrainingJob>& jobs) {
   std::vector<std::string> out;
   for (const auto& j : jobs) out.push_back(j.method + "/" + std::to_string(j.seed));
   return out;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 TEST(TableTraining, PlansTheTeacherFirstAndOnlyWhatIsMissing) {
@@ -85,49 +77,16 @@ TEST(TableTraining, PlansTheTeacherFirstAndOnlyWhatIsMissing) {
   std::ofstream(file) << R"({"rows": [
       {"name": "a", "controller": "tadpo", "method": "tadpo"},
       {"name": "b", "controller": "tadpo", "method": "tadpo", "train": {"student_base": "pid"}}]})";
-  const std::string clash = error_of([&] { plan_table_training(load_table_rows(file), baselines, Retrain::missing); });
+  const std::string clash = input_error_of([&] { plan_table_training(load_table_rows(file), baselines, Retrain::missing); });
   EXPECT_NE(clash.find("share the checkpoint folder \"tadpo\""), std::string::npos) << clash;
 }
 
-TEST(TableTraining, RowsFileValidatesMethodsAndSeeds) {
+TEST(TableTraining, ARowOfAMethodTrainCannotTrainIsNamed) {
   const fs::path dir = test::temp_dir("table_training/rows");
-  const auto load = [&](const std::string& text) {
-    std::ofstream(dir / "rows.json") << text;
-    return error_of([&] { load_table_rows(dir / "rows.json"); });
-  };
-  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "pid", "seeds": [0]}]})").find("seeds without a method"),
-            std::string::npos);
-  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "seeds": [0, 0]}]})").find("listed twice"),
-            std::string::npos);
-  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "seeds": []}]})").find("at least one"),
-            std::string::npos);
-  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "folder": "../x"}]})").find("folder"),
-            std::string::npos);
-  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "train": {"student_base": "mlp"}}]})")
-                .find("student_base"),
-            std::string::npos);
-  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "train": {"lr": 1}}]})").find("lr"),
-            std::string::npos);
-  const std::string sets =
-      load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "config": {"checkpoint": "x"}}]})");
-  EXPECT_NE(sets.find("rows.json"), std::string::npos) << sets;
-  EXPECT_NE(sets.find("\"checkpoint\""), std::string::npos) << sets;
   std::ofstream(dir / "rows.json") << R"({"rows": [{"name": "mine", "controller": "ppo", "method": "nosuch"}]})";
-  const std::string unknown = error_of([&] { plan_table_training(load_table_rows(dir / "rows.json"), dir, Retrain::missing); });
+  const std::string unknown =
+      input_error_of([&] { plan_table_training(load_table_rows(dir / "rows.json"), dir, Retrain::missing); });
   EXPECT_NE(unknown.find("row \"mine\": method \"nosuch\""), std::string::npos) << unknown;
-
-  // a learned row's runs: one per seed, each reading its own checkpoint
-  const auto row = select_rows(load_table_rows(), "tadpo").front();
-  const auto runs = table_row_runs(row, "/b");
-  ASSERT_EQ(runs.size(), row.seeds.size());
-  EXPECT_EQ(runs[0].folder, "seed" + std::to_string(row.seeds[0]));
-  EXPECT_EQ(runs[0].config["checkpoint"], "/b/tadpo/seed" + std::to_string(row.seeds[0]) + "/policy.ckpt");
-  const auto planner = table_row_runs(select_rows(load_table_rows(), "mppi-d+pid").front(), "/b");
-  ASSERT_EQ(planner.size(), 1u);
-  EXPECT_EQ(planner[0].folder, "");
-  EXPECT_FALSE(planner[0].seed.has_value());
-  const auto prior = table_row_runs(select_rows(load_table_rows(), "rlmppi-d+pid").front(), "/b");
-  EXPECT_EQ(prior[0].config["prior_checkpoint"], "/b/teacher/seed0/policy.ckpt");
 }
 
 // A failed training is reported and the others still run; a student whose teacher failed is not
@@ -156,7 +115,7 @@ TEST(TableTraining, AFailedRunIsReportedAndTheRestStillRun) {
   EXPECT_NE(r.failures[1].find("not started, its teacher"), std::string::npos) << r.failures[1];
   EXPECT_NE(r.failures[2].find((dir / "nonexistent" / "policy.ckpt").string()), std::string::npos) << r.failures[2];
   EXPECT_NE(log.str().find("[train 3/3] FAILED: bc seed 0"), std::string::npos) << log.str();
-  EXPECT_NE(error_of([&] { run_table_training(jobs, "huge", log); }).find("huge"), std::string::npos);
+  EXPECT_NE(input_error_of([&] { run_table_training(jobs, "huge", log); }).find("huge"), std::string::npos);
 }
 
 TEST(TableTraining, TheQuickProfileTrainsIntoTheOutputFolderOnOneRouteUnlessTold) {
@@ -183,7 +142,7 @@ TEST(TableTraining, TheQuickProfileTrainsIntoTheOutputFolderOnOneRouteUnlessTold
   EXPECT_EQ(given.routes, 3);
   EXPECT_EQ(given.baselines_dir, fs::path("mine"));
 
-  EXPECT_NE(error_of([&] { apply_table_profile("huge", false, config, mode); }).find("\"huge\""), std::string::npos);
+  EXPECT_NE(input_error_of([&] { apply_table_profile("huge", false, config, mode); }).find("\"huge\""), std::string::npos);
 }
 
 TEST(TableTraining, ATrainingStepRefusesAShardAndSkipsWhenNothingIsMissing) {
@@ -195,7 +154,7 @@ TEST(TableTraining, ATrainingStepRefusesAShardAndSkipsWhenNothingIsMissing) {
   config.baselines_dir = dir / "baselines";
   config.shard = parse_shard("1/2");
   std::ostringstream log;
-  EXPECT_NE(error_of([&] { train_table_rows(config, Retrain::missing, "quick", log); }).find("--retrain with --shard"),
+  EXPECT_NE(input_error_of([&] { train_table_rows(config, Retrain::missing, "quick", log); }).find("--retrain with --shard"),
             std::string::npos);
   // nothing to train: the shard runs, and no training is started
   const TableTrainingResult none = train_table_rows(config, Retrain::none, "quick", log);
