@@ -143,10 +143,10 @@ BENCHMARK(BM_StudentFullProfileRoutes)->Unit(benchmark::kMillisecond)->Iteration
 // One deterministic action of a freshly initialised network with the full profile's shapes.
 void inference(benchmark::State& state, PolicyRole role) {
   const DrivingObservationConfig inputs;
-  ActorCriticConfig config;
+  rl::ActorCriticConfig config;
   config.actor_hidden = config.critic_hidden = {128, 128};
-  ActorCritic network(policy_layout(role, inputs), 2, config, 1);
-  ObservationBatch batch = ObservationBatch::zeros(network.layout(), 1);
+  rl::ActorCritic network(policy_layout(role, inputs), 2, config, 1);
+  rl::ObservationBatch batch = rl::ObservationBatch::zeros(network.layout(), 1);
   Rng rng(3);
   for (int i = 0; i < batch.vector.rows(); ++i) batch.vector(i, 0) = static_cast<float>(rng.uniform());
   for (int i = 0; i < batch.image.rows(); ++i) batch.image(i, 0) = static_cast<float>(rng.uniform());

@@ -67,7 +67,7 @@ void use(const nn::CheckpointReader& reader) {
     } catch (const InputError&) {
     }
     try {
-      if (extra.has("network")) learning::actor_critic_config_from_json(extra["network"]);
+      if (extra.has("network")) rl::actor_critic_config_from_json(extra["network"]);
     } catch (const InputError&) {
     }
   }

@@ -5,7 +5,10 @@
 # the checkpoints and the episode records are compared with the fields that legitimately differ
 # between two runs removed:
 #   - policy.ckpt: the header's metadata.date and metadata.git_revision (the blob, its checksum and
-#     every other header field must match byte for byte);
+#     every other header field must match byte for byte). A SAC checkpoint written before every
+#     method shared one checkpoint format (module "actor" with its normaliser, extra.sac_network)
+#     is compared under the one format's names (module and normaliser "policy", extra.network):
+#     the same tensors at the same offsets, so its blob must still match byte for byte;
 #   - episodes.jsonl: the timing fields (time_per_decision_ms, wall_per_decision_ms, wall_time_s),
 #     the same ones EpisodeRecord::deterministic_json() drops.
 # The evaluation runs with --decision-limit 0, so a loaded machine cannot end an episode on a
@@ -60,12 +63,18 @@ run_side() {  # run_side BIN OUT
   touch "$out/.done"
 }
 
-# checkpoint_header FILE: the JSON header without date and revision; checkpoint_blob FILE: the rest
+# checkpoint_header FILE: the JSON header without date and revision, a SAC checkpoint of the layout
+# before the one format under the one format's names; checkpoint_blob FILE: the rest
 header_length() { od -An -t u8 -j 8 -N 8 "$1" | tr -d ' '; }
+one_format='if .modules.actor != null and .metadata.extra.sac_network != null then
+    .modules.policy = .modules.actor | .normalizers.policy = .normalizers.actor
+    | .metadata.extra.network = .metadata.extra.sac_network
+    | del(.modules.actor, .normalizers.actor, .metadata.extra.sac_network)
+  else . end'
 checkpoint_header() {
   local n
   n=$(header_length "$1")
-  tail -c +17 "$1" | head -c "$n" | jq -S 'del(.metadata.date, .metadata.git_revision)'
+  tail -c +17 "$1" | head -c "$n" | jq -S "del(.metadata.date, .metadata.git_revision) | $one_format"
 }
 checkpoint_blob() {
   local n

@@ -47,8 +47,8 @@ std::vector<DrivingRoute> random_routes(const std::string& preset, int count, in
   return out;
 }
 
-ObservationLayout driving_layout(const DrivingEnvConfig& c) {
-  ObservationLayout layout = c.observation == DrivingObservationKind::teacher ? teacher_layout(c.inputs)
+rl::ObservationLayout driving_layout(const DrivingEnvConfig& c) {
+  rl::ObservationLayout layout = c.observation == DrivingObservationKind::teacher ? teacher_layout(c.inputs)
                                                                                 : student_layout(c.inputs);
   if (c.privileged_teacher) layout.privileged_size = teacher_observation_size(c.inputs);
   return layout;
@@ -99,7 +99,7 @@ DrivingEnv::DrivingEnv(std::shared_ptr<const std::vector<DrivingRoute>> routes, 
 
 DrivingEnv::~DrivingEnv() = default;
 
-EnvObservation DrivingEnv::reset(uint64_t seed) {
+rl::EnvObservation DrivingEnv::reset(uint64_t seed) {
   Rng rng(seed);
   const int index = static_cast<int>(rng.below(routes_->size()));
   if (index != route_index_ || !world_.world) {
@@ -138,11 +138,11 @@ Renderer& DrivingEnv::renderer() {
   return *slot.renderer;
 }
 
-EnvObservation DrivingEnv::observe() {
+rl::EnvObservation DrivingEnv::observe() {
   Observation obs = world_.world->observe(world_spec_);
   if (student_ && config_.inputs.student_sensor == StudentSensor::depth) obs.depth = renderer().depth(world_.world->data(), config_.inputs.camera_size, config_.inputs.camera_size);
   DrivingObserver::Assembled assembled = observer_.assemble(obs);
-  EnvObservation out;
+  rl::EnvObservation out;
   if (config_.observation == DrivingObservationKind::teacher) {
     out.vector = std::move(assembled.teacher);
   } else {
@@ -154,7 +154,7 @@ EnvObservation DrivingEnv::observe() {
   return out;
 }
 
-EnvStep DrivingEnv::step(const std::vector<float>& action) {
+rl::EnvStep DrivingEnv::step(const std::vector<float>& action) {
   OFFROAD_CHECK(world_.world, "DrivingEnv::step before reset");
   OFFROAD_CHECK(action.size() == 2, "driving actions are (steer, throttle)");
   const DrivingRewardConfig& w = config_.reward;
@@ -162,7 +162,7 @@ EnvStep DrivingEnv::step(const std::vector<float>& action) {
   const Action a{std::clamp(double(action[0]), -1.0, 1.0), std::clamp(double(action[1]), -1.0, 1.0)};
   const StepResult result = world_.world->step(a);
 
-  EnvStep out;
+  rl::EnvStep out;
   const double progress = world_.world->progress();
   const double speed = world_.world->state().speed;
   const double ds = a.steer - previous.steer, dt = a.throttle - previous.throttle;
@@ -195,13 +195,13 @@ EnvStep DrivingEnv::step(const std::vector<float>& action) {
   return out;
 }
 
-std::unique_ptr<ThreadedVecEnv> make_driving_envs(std::shared_ptr<const std::vector<DrivingRoute>> routes,
-                                                  const DrivingEnvConfig& config, int num_envs, ThreadPool* pool) {
+std::unique_ptr<rl::ThreadedVecEnv> make_driving_envs(std::shared_ptr<const std::vector<DrivingRoute>> routes,
+                                                      const DrivingEnvConfig& config, int num_envs, ThreadPool* pool) {
   auto grids = std::make_shared<PlanningGridCache>();
   auto worlds = std::make_shared<WorldPool>();
-  std::vector<std::unique_ptr<Env>> envs;
+  std::vector<std::unique_ptr<rl::Env>> envs;
   for (int i = 0; i < num_envs; ++i) envs.push_back(std::make_unique<DrivingEnv>(routes, config, grids, worlds));
-  return std::make_unique<ThreadedVecEnv>(std::move(envs), pool);
+  return std::make_unique<rl::ThreadedVecEnv>(std::move(envs), pool);
 }
 
 nlohmann::json to_json(const DrivingRewardConfig& w) {

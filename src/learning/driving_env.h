@@ -80,7 +80,7 @@ struct DrivingEnvConfig {
 };
 
 /// Sizes of the observations a config produces.
-ObservationLayout driving_layout(const DrivingEnvConfig& config);
+rl::ObservationLayout driving_layout(const DrivingEnvConfig& config);
 
 /// Built Worlds that no env is using, by route index, shared by envs on the same route list and
 /// WorldOptions: an env moving to another route hands its World back, and an env drawing a route
@@ -119,29 +119,29 @@ class WorldPool {
 /// code the learned controllers run); the depth frames come from a Renderer per thread that steps
 /// the env, since a Renderer is bound to its thread (its GL objects come from that thread's cache,
 /// so a terrain that thread rendered before costs no upload).
-class DrivingEnv : public Env {
+class DrivingEnv : public rl::Env {
  public:
   /// `grids` (may be null) shares the planners' terrain grids between envs; `worlds` (may be null:
   /// the env keeps its own) shares built Worlds between envs with the same routes and config.world.
   DrivingEnv(std::shared_ptr<const std::vector<DrivingRoute>> routes, const DrivingEnvConfig& config,
              std::shared_ptr<PlanningGridCache> grids = nullptr, std::shared_ptr<WorldPool> worlds = nullptr);
   ~DrivingEnv() override;
-  ObservationLayout layout() const override { return layout_; }
+  rl::ObservationLayout layout() const override { return layout_; }
   int action_size() const override { return 2; }
-  EnvObservation reset(uint64_t seed) override;
-  EnvStep step(const std::vector<float>& action) override;
+  rl::EnvObservation reset(uint64_t seed) override;
+  rl::EnvStep step(const std::vector<float>& action) override;
 
   const World* world() const { return world_.world.get(); }
   int route_index() const { return route_index_; }
   const DrivingObserver& observer() const { return observer_; }
 
  private:
-  EnvObservation observe();
+  rl::EnvObservation observe();
   Renderer& renderer();
 
   std::shared_ptr<const std::vector<DrivingRoute>> routes_;
   DrivingEnvConfig config_;
-  ObservationLayout layout_;
+  rl::ObservationLayout layout_;
   bool teacher_, student_;
   DrivingObserver observer_;
   ObservationSpec world_spec_;  ///< what the World computes (the depth image is rendered here)
@@ -157,7 +157,7 @@ class DrivingEnv : public Env {
 };
 
 /// num_envs DrivingEnvs on a ThreadedVecEnv over `pool` (which must outlive it).
-std::unique_ptr<ThreadedVecEnv> make_driving_envs(std::shared_ptr<const std::vector<DrivingRoute>> routes,
-                                                  const DrivingEnvConfig& config, int num_envs, ThreadPool* pool);
+std::unique_ptr<rl::ThreadedVecEnv> make_driving_envs(std::shared_ptr<const std::vector<DrivingRoute>> routes,
+                                                      const DrivingEnvConfig& config, int num_envs, ThreadPool* pool);
 
 }  // namespace offroad::learning

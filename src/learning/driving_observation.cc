@@ -122,8 +122,8 @@ int student_base_offset(const DrivingObservationConfig& c) {
   return c.student_base == TeacherBase::pid ? student_vector_size(c) - 2 : -1;
 }
 
-ObservationLayout student_layout(const DrivingObservationConfig& c) {
-  ObservationLayout layout;
+rl::ObservationLayout student_layout(const DrivingObservationConfig& c) {
+  rl::ObservationLayout layout;
   layout.vector_size = student_vector_size(c);
   if (c.student_sensor == StudentSensor::depth) {
     layout.image_channels = c.frame_stack;
@@ -132,8 +132,8 @@ ObservationLayout student_layout(const DrivingObservationConfig& c) {
   return layout;
 }
 
-ObservationLayout teacher_layout(const DrivingObservationConfig& c) {
-  ObservationLayout layout;
+rl::ObservationLayout teacher_layout(const DrivingObservationConfig& c) {
+  rl::ObservationLayout layout;
   layout.vector_size = teacher_observation_size(c);
   return layout;
 }

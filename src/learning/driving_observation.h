@@ -119,8 +119,8 @@ int student_vector_size(const DrivingObservationConfig& config);
 /// Where the base action sits in the student vector (student_base pid), else -1.
 int student_base_offset(const DrivingObservationConfig& config);
 /// The student image: frame_stack x camera_size x camera_size.
-ObservationLayout student_layout(const DrivingObservationConfig& config);
-ObservationLayout teacher_layout(const DrivingObservationConfig& config);
+rl::ObservationLayout student_layout(const DrivingObservationConfig& config);
+rl::ObservationLayout teacher_layout(const DrivingObservationConfig& config);
 
 /// The proprioception part of both vectors (8 values).
 std::vector<float> proprioception_features(const Observation& observation);

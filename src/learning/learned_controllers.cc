@@ -1,7 +1,7 @@
 #include "learning/learned_controllers.h"
 
-#include "learning/sac_controller.h"
 #include "learning/teacher_prior.h"
+#include "learning/training_pipeline.h"
 #include "offroad/error.h"
 
 namespace offroad::learning {
@@ -50,14 +50,14 @@ void LearnedController::reset(const EpisodeContext& context) {
 Action LearnedController::act(const Observation& observation) {
   OFFROAD_CHECK(observer_ && policy_, "act() before reset()");
   DrivingObserver::Assembled assembled = observer_->assemble(observation);
-  EnvObservation obs;
+  rl::EnvObservation obs;
   if (role_ == PolicyRole::teacher) {
     obs.vector = std::move(assembled.teacher);
   } else {
     obs.vector = std::move(assembled.student);
     obs.image = std::move(assembled.image);
   }
-  ObservationBatch batch = ObservationBatch::zeros(policy_->network->layout(), 1);
+  rl::ObservationBatch batch = rl::ObservationBatch::zeros(policy_->network->layout(), 1);
   batch.set(0, obs);
   const nn::Matrix action = policy_->network->act_deterministic(batch);
   return {static_cast<double>(action(0, 0)), static_cast<double>(action(1, 0))};
@@ -70,21 +70,12 @@ PlanView LearnedController::plan_view() const {
 }
 
 void register_learning_controllers(ControllerRegistry& registry) {
-  registry.add({"teacher", "PPO teacher on MPPI-d waypoints and the exact height map (privileged)",
-                [] { return std::make_unique<LearnedController>("teacher", PolicyRole::teacher); }});
-  registry.add({"tadpo", "TADPO student: depth camera, proprioception and MPPI-s waypoints",
-                [] { return std::make_unique<LearnedController>("tadpo", PolicyRole::student); }});
-  registry.add({"ppo", "vanilla PPO on the student observation (depth camera, MPPI-s waypoints)",
-                [] { return std::make_unique<LearnedController>("ppo", PolicyRole::student); }});
-  registry.add({"ppo+bc", "PPO plus a BC term toward the teacher's actions, on the student observation",
-                [] { return std::make_unique<LearnedController>("ppo+bc", PolicyRole::student); }});
-  registry.add({"bc", "behaviour cloning of the teacher on the student observation (teacher buffer)",
-                [] { return std::make_unique<LearnedController>("bc", PolicyRole::student); }});
-  registry.add({"dagger", "DAgger: the student trained on teacher labels of its own states",
-                [] { return std::make_unique<LearnedController>("dagger", PolicyRole::student); }});
-  registry.add({"iql", "implicit Q-learning on the teacher's data, student observation",
-                [] { return std::make_unique<LearnedController>("iql", PolicyRole::student); }});
-  register_sac_controllers(registry);
+  for (const TrainingMethod& method : training_method_table()) {
+    const std::string name = method.name;
+    const PolicyRole role = method.role;
+    registry.add({name, method.controller_description,
+                  [name, role] { return std::make_unique<LearnedController>(name, role); }});
+  }
   register_teacher_prior();  // RL+MPPI's `prior: teacher`
 }
 

@@ -1,12 +1,14 @@
-// The learned controllers of the comparison table, each driving from a checkpoint in baselines/:
+// The learned controllers of the comparison table, one per training method (training_pipeline.h),
+// each driving from a checkpoint in baselines/:
 //
 //   teacher   MPPI-d waypoints + exact height patch + proprioception -> the PPO teacher policy
 //   tadpo     MPPI-s waypoints + depth camera + proprioception      -> the TADPO student
-//   ppo       the same student observation                         -> the vanilla-PPO student
-//   ppo+bc, bc, dagger, iql   the same student observation         -> those baselines' students
+//   ppo, ppo+bc, bc, dagger, iql, sac, sac+teacher   the same student observation -> those
+//             methods' students
 //
 // The observation is DrivingObserver's, configured from the checkpoint - the code DrivingEnv trains
-// with - and the action is the policy's mean (deterministic at test time).
+// with - and the action is the policy's deterministic one (rl::Policy::act_deterministic: the
+// clipped mean of a Gaussian policy, tanh(mean) of SAC's squashed one).
 //
 // Parameters: `checkpoint` (default baselines/<method>/seed0/policy.ckpt under the data folder;
 // a relative path given by the user is relative to the working directory). The teacher also has
@@ -48,7 +50,7 @@ class LearnedController : public Controller {
   std::unique_ptr<DrivingObserver> observer_;
 };
 
-/// Adds `teacher`, `tadpo`, `ppo`, `ppo+bc`, `bc`, `dagger` and `iql` to `registry` (and `sac`, `sac+teacher`: sac_controller.h).
+/// Adds one LearnedController per training method to `registry`, and the teacher as RL+MPPI's prior.
 void register_learning_controllers(ControllerRegistry& registry);
 
 }  // namespace offroad::learning

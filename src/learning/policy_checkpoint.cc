@@ -20,18 +20,26 @@ std::filesystem::path default_checkpoint(const std::string& method) {
 
 const char* role_name(PolicyRole role) { return role == PolicyRole::teacher ? "teacher" : "student"; }
 
-ObservationLayout policy_layout(PolicyRole role, const DrivingObservationConfig& inputs) {
+const rl::ActorCritic& DrivingPolicy::actor_critic() const {
+  const auto* network_as_actor_critic = dynamic_cast<const rl::ActorCritic*>(network.get());
+  OFFROAD_CHECK(network_as_actor_critic, "the policy is no actor-critic");
+  return *network_as_actor_critic;
+}
+
+rl::ObservationLayout policy_layout(PolicyRole role, const DrivingObservationConfig& inputs) {
   return role == PolicyRole::teacher ? teacher_layout(inputs) : student_layout(inputs);
 }
 
-void save_driving_policy(const std::filesystem::path& file, const ActorCritic& network, PolicyRole role,
-                         const DrivingObservationConfig& inputs, nn::TrainingMetadata metadata) {
+void save_driving_policy(const std::filesystem::path& file, const rl::Policy& network, PolicyRole role,
+                         const DrivingObservationConfig& inputs, nn::TrainingMetadata metadata,
+                         const std::vector<std::pair<std::string, const nn::Module*>>& training_state) {
   if (!metadata.extra.is_object()) metadata.extra = nlohmann::json::object();
   metadata.extra["role"] = role_name(role);
   metadata.extra["observation"] = to_json(inputs);
-  metadata.extra["network"] = to_json(network.config());
+  metadata.extra["network"] = network.network_config();
   nn::CheckpointWriter writer(std::move(metadata));
   network.save_to(writer, kModule);
+  for (const auto& [name, module] : training_state) writer.add_module(name, *module);
   writer.save(file);
 }
 
@@ -49,10 +57,15 @@ DrivingPolicy load_driving_policy(const std::filesystem::path& file, PolicyRole 
     throw InputError(file.string() + ": holds a " + role + " policy, but a " + role_name(expected) + " is needed");
   out.role = expected;
   out.inputs = driving_observation_config_from_json(extra["observation"]);
-  const ActorCriticConfig network = actor_critic_config_from_json(extra["network"]);
-  out.network = std::make_shared<ActorCritic>(policy_layout(expected, out.inputs), 2, network, 0);
+  // a teacher labels the teacher buffer with its critic and its Gaussian (rl::ActorCriticTeacher)
+  if (expected == PolicyRole::teacher && reader.has_module(kModule)) {
+    const nlohmann::json& architecture = reader.architecture(kModule);
+    if (architecture.is_object() && architecture.contains("type") && architecture["type"] != "ActorCritic")
+      throw InputError(file.string() +
+                       ": its teacher policy is no actor-critic (a teacher is trained by `offroad train teacher`)");
+  }
   try {
-    out.network->load_from(reader, kModule);
+    out.network = rl::policy_from_checkpoint(reader, kModule, policy_layout(expected, out.inputs), 2, extra["network"]);
   } catch (const InputError& e) {
     const std::string what = e.what();
     throw InputError(what.rfind(file.string(), 0) == 0 ? what : file.string() + ": " + what);

@@ -71,7 +71,7 @@ Observation TeacherRolloutPolicy::observation_for(const ModelState& s) const {
 Action TeacherRolloutPolicy::act(const ModelState& state) {
   const Observation obs = observation_for(state);
   const std::vector<Vec2> points = dense_points_at({state.x, state.y});
-  EnvObservation eo;
+  rl::EnvObservation eo;
   if (policy_->inputs.teacher_base == TeacherBase::pid) {
     // the tracker's action on model states: the pure-pursuit prior stands in for the PID tracker,
     // which needs the real vehicle's state history (its speed integral)
@@ -80,7 +80,7 @@ Action TeacherRolloutPolicy::act(const ModelState& state) {
   } else {
     eo.vector = teacher_features(policy_->inputs, obs, points, goal_);
   }
-  ObservationBatch batch = ObservationBatch::zeros(policy_->network->layout(), 1);
+  rl::ObservationBatch batch = rl::ObservationBatch::zeros(policy_->network->layout(), 1);
   batch.set(0, eo);
   const nn::Matrix action = policy_->network->act_deterministic(batch);
   return {std::clamp(static_cast<double>(action(0, 0)), -1.0, 1.0),

@@ -1,8 +1,6 @@
 // What a training run is given and gives back - the profiles, the options of `offroad train` and
-// the result - and the steps every recipe shares. training_pipeline.h (run_training, which
-// dispatches) and the recipes it dispatches to (imitation_training.h, sac_training.h) all include
-// this, so none of them includes another's header. Defined in training_pipeline.cc, next to the
-// profiles' values.
+// the result - and the option steps the preamble takes (training_run.h). Defined in
+// training_options.cc, next to the profiles' values.
 #pragma once
 
 #include <filesystem>
@@ -36,17 +34,17 @@ struct TrainProfile {
   int num_envs = 8;
   int threads = 2;                   ///< env stepping threads
   DrivingEnvConfig env;              ///< observation kind and privileged flag are set per method
-  PpoConfig teacher_ppo;
-  ActorCriticConfig teacher_network;
-  PpoConfig student_ppo;             ///< tadpo and ppo
-  ActorCriticConfig student_network;
-  TadpoConfig tadpo;
-  SacConfig sac;                     ///< sac and sac+teacher (sac_training.h)
-  SacNetworkConfig sac_network;
-  PpoBcConfig ppo_bc;                ///< ppo+bc (with student_ppo, student_network)
-  BcConfig bc;                       ///< bc, dagger, iql: the student network is student_network
-  DaggerConfig dagger;
-  IqlConfig iql;
+  rl::PpoConfig teacher_ppo;
+  rl::ActorCriticConfig teacher_network;
+  rl::PpoConfig student_ppo;             ///< tadpo and ppo
+  rl::ActorCriticConfig student_network;
+  rl::TadpoConfig tadpo;
+  rl::SacConfig sac;                     ///< sac and sac+teacher (train_sac.cc)
+  rl::SacNetworkConfig sac_network;
+  rl::PpoBcConfig ppo_bc;                ///< ppo+bc (with student_ppo, student_network)
+  rl::BcConfig bc;                       ///< bc, dagger, iql: the student network is student_network
+  rl::DaggerConfig dagger;
+  rl::IqlConfig iql;
   int offline_teacher_steps_per_env = 1024;  ///< bc, iql: the teacher buffer holds this x num_envs steps
   int evaluation_steps_per_env = 128;        ///< bc, iql: evaluation steps per env after each iteration
   int checkpoint_every = 10;         ///< iterations between intermediate checkpoints
@@ -54,11 +52,6 @@ struct TrainProfile {
 
 /// The profile's training routes (the train suite and / or random ones); InputError if none.
 std::vector<DrivingRoute> profile_routes(const TrainingRoutes& routes);
-
-/// fill_teacher_buffer, timed, with one progress line ("teacher buffer: N steps in S s ..."): the
-/// step every teacher-guided method (tadpo, ppo+bc, sac+teacher, bc, iql) starts with.
-TeacherData fill_teacher_buffer_reporting(VecEnv& env, TeacherPolicy& teacher, int steps_per_env, double gamma,
-                                          double lambda, uint64_t seed, std::ostream* progress);
 
 /// "quick" or "full"; InputError listing them otherwise.
 TrainProfile train_profile(const std::string& name);
@@ -95,7 +88,7 @@ struct TrainResult {
   long long env_steps = 0;           ///< trained (the teacher buffer not included)
   long long teacher_buffer_steps = 0;
   double seconds = 0.0;              ///< whole run, wall-clock
-  IterationStats last;
+  rl::IterationStats last;
 };
 
 /// --student-base: validates options.student_base for the method and, with "pid" (or a profile whose

@@ -1,379 +1,69 @@
 #include "learning/training_pipeline.h"
 
-#include <chrono>
-
-#include "core/paths.h"
-#include "core/random.h"
-#include "core/run_folder.h"
-#include "learning/imitation_training.h"
-#include "learning/learned_controllers.h"
-#include "learning/policy_checkpoint.h"
-#include "learning/sac_training.h"
-#include "rl/teacher_buffer.h"
+#include "learning/training_run.h"
 #include "offroad/error.h"
-#include "scenario/suite.h"
 
 namespace offroad::learning {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-TrainProfile quick_profile() {
-  TrainProfile p;
-  p.name = "quick";
-  p.routes.train_suite = false;
-  p.routes.random_count = 4;
-  p.routes.random_terrains = 1;
-  p.routes.random_preset = "flat";
-  p.routes.random_options.min_length_m = 30.0;
-  p.routes.random_options.max_length_m = 60.0;
-  p.routes.random_options.time_base_s = 10.0;
-  p.num_envs = 4;
-  p.env.inputs.teacher_base = TeacherBase::pid;
-  p.teacher_ppo.steps_per_env = 64;
-  p.teacher_ppo.total_steps = 4LL * 64 * 3;
-  p.teacher_ppo.minibatch_size = 128;
-  p.teacher_ppo.epochs = 4;
-  p.student_ppo.steps_per_env = 32;
-  p.student_ppo.total_steps = 4LL * 32 * 2;
-  p.student_ppo.minibatch_size = 64;
-  p.student_ppo.epochs = 2;
-  p.tadpo.teacher_steps_per_env = 32;
-  // SAC: 2 iterations of 4 x 32 steps; the 256-transition buffer (sac+teacher: 128 of them the
-  // teacher's) wraps in the second, and an update every VecEnv step after the first 64 steps.
-  p.sac.total_steps = 4LL * 32 * 2;
-  p.sac.steps_per_env = 32;
-  p.sac.replay_capacity = 256;
-  p.sac.batch_size = 32;
-  p.sac.learning_starts = 64;
-  p.sac.updates_per_step = 0.25;
-  p.sac_network.actor_hidden = {64, 64};
-  p.sac_network.critic_hidden = {64, 64};
-  // ppo+bc as tadpo; bc / iql: a 128-step teacher buffer, 2 logged iterations each with 16
-  // evaluation steps per env; dagger: 2 iterations of 4 x 32 steps
-  p.ppo_bc.teacher_steps_per_env = 32;
-  p.offline_teacher_steps_per_env = 32;
-  p.evaluation_steps_per_env = 16;
-  p.bc.epochs = 2;
-  p.bc.minibatch_size = 64;
-  p.dagger.iterations = 2;
-  p.dagger.steps_per_env = 32;
-  p.dagger.epochs = 2;
-  p.dagger.minibatch_size = 64;
-  p.iql.gradient_steps = 20;
-  p.iql.steps_per_iteration = 10;
-  p.iql.minibatch_size = 64;
-  p.iql.critic_hidden = {64, 64};
-  p.checkpoint_every = 1;
-  return p;
-}
-
-// Sized so each run fits the 45-minute budget on two cores at the measured throughput
-// (docs/learning.md: teacher ~450 env steps/s idle, 310 average over the committed run on a loaded
-// machine; student env ~290 steps/s with rendering before updates). The student's 250k steps are
-// what the committed TADPO and PPO checkpoints were trained with: the same budget for both.
-TrainProfile full_profile() {
-  TrainProfile p;
-  p.name = "full";
-  p.routes.train_suite = true;
-  p.routes.random_count = 50;
-  p.routes.random_terrains = 10;
-  p.routes.random_preset = "hybrid";
-  p.num_envs = 8;
-  // a residual teacher on the PID tracker (docs/learning.md, "Teacher base"): the plain PPO teacher
-  // plateaued at ~0.6-0.8 training success, the residual one starts at ~0.9
-  p.env.inputs.teacher_base = TeacherBase::pid;
-  p.teacher_ppo.steps_per_env = 256;
-  p.teacher_ppo.total_steps = 600'000;
-  p.teacher_network.actor_hidden = {128, 128};
-  p.teacher_network.critic_hidden = {128, 128};
-  p.teacher_network.initial_log_std = -0.5;
-  p.student_ppo.steps_per_env = 256;
-  p.student_ppo.total_steps = 250'000;
-  p.student_network.actor_hidden = {128, 128};
-  p.student_network.critic_hidden = {128, 128};
-  p.student_network.initial_log_std = -0.5;
-  p.tadpo.teacher_steps_per_env = 2048;
-  // SAC, sized from a short run of these settings (nice -n 10, machine loaded, CPU time): a student
-  // env step ~4.1-4.7 ms CPU (8 envs on the 2 threads: ~2.4 ms wall), one update ~0.10-0.19 s CPU at
-  // batch 128 (0.39 s at 256; single-threaded: the CNN runs 5 forward and 2 backward passes per
-  // update). 100k steps (~500 s with a 2x margin for World rebuilds) + 6 250 updates (~1 200 s) is
-  // ~30 min; sac+teacher adds the 50k-step teacher buffer (~400 s, privileged env with MPPI-d and
-  // the student's camera), ~37 min. Hence a low update-to-data ratio (1/16: one update every other
-  // VecEnv step) - SAC here is compute-bound, not sample-bound.
-  p.sac.total_steps = 100'000;
-  p.sac.steps_per_env = 64;
-  p.sac.replay_capacity = 100'000;
-  p.sac.batch_size = 128;
-  p.sac.learning_starts = 5'000;
-  p.sac.updates_per_step = 1.0 / 16;
-  p.sac_network.actor_hidden = {128, 128};
-  p.sac_network.critic_hidden = {128, 128};
-  // The imitation baselines, sized from the measured CPU costs (one gradient step at batch 256 with
-  // the CNN student: BC 0.16 s, IQL 0.20 s; /tmp timing with `nice -n 10`) and the env rates above
-  // (~160 student steps/s, ~110 for the teacher-buffer / DAgger env, which adds MPPI-d and the
-  // privileged observation). bc: 32k-step buffer 300 s + 40 x 128 steps 830 s + evaluation 130 s
-  // ~ 21 min; iql: 300 s + 8000 steps 1580 s + evaluation 50 s ~ 32 min; dagger: 10 x 8 x 1024
-  // rollout steps 745 s + 2 epochs over the growing aggregate (1760 steps) 570 s ~ 22 min (the
-  // aggregate ends at 82k samples, 2.7 GB); ppo+bc: the tadpo run (one BC minibatch per student
-  // minibatch, as many as TADPO's teacher minibatches at p = 0.5).
-  p.ppo_bc.teacher_steps_per_env = 2048;
-  p.offline_teacher_steps_per_env = 4096;
-  p.evaluation_steps_per_env = 64;
-  p.bc.epochs = 40;
-  p.dagger.iterations = 10;
-  p.dagger.steps_per_env = 1024;
-  p.dagger.epochs = 2;
-  p.iql.gradient_steps = 8'000;
-  p.iql.steps_per_iteration = 500;
-  p.checkpoint_every = 10;
-  return p;
-}
-
-std::vector<DrivingRoute> training_routes(const TrainingRoutes& r) {
-  std::vector<DrivingRoute> routes;
-  if (r.train_suite) routes = routes_from_suite(load_suite("train"));
-  if (r.random_count > 0) {
-    std::vector<DrivingRoute> random =
-        random_routes(r.random_preset, r.random_count, r.random_terrains, r.random_options, r.random_seed);
-    routes.insert(routes.end(), random.begin(), random.end());
-  }
-  if (routes.empty()) throw InputError("train: the profile has no training routes");
-  return routes;
-}
-
-nlohmann::json routes_json(const TrainingRoutes& r) {
-  return {{"train_suite", r.train_suite},       {"random_count", r.random_count},
-          {"random_terrains", r.random_terrains}, {"random_preset", r.random_preset},
-          {"random_min_length_m", r.random_options.min_length_m},
-          {"random_max_length_m", r.random_options.max_length_m}, {"random_seed", r.random_seed}};
-}
-
-void say(std::ostream* progress, const std::string& line) {
-  if (progress) *progress << line << std::endl;
-}
-
-// Trains `policy` on `envs` to the trainer's total, logging and checkpointing as it goes.
-IterationStats train_loop(PpoTrainer& trainer, const TrainProfile& profile,
-                          const std::string& title, const std::filesystem::path& out,
-                          const std::function<void(long long steps)>& save, std::ostream* progress) {
-  TrainingLog log(out / "training.csv");
-  IterationStats last;
-  const long long total_steps =
-      trainer.total_iterations() * trainer.config().steps_per_env * trainer.rollout().envs();
-  while (trainer.iteration() < trainer.total_iterations()) {
-    last = trainer.iterate();
-    log.append(last);
-    say(progress, progress_line(last, trainer.total_iterations(), total_steps));
-    if (trainer.iteration() % profile.checkpoint_every == 0 || trainer.iteration() == trainer.total_iterations()) {
-      save(trainer.env_steps());
-      write_learning_curve(log.history(), title, out / "learning_curve.png");
-    }
-  }
-  return last;
-}
-
+// SAC's student is no residual policy and its networks are built for the camera
+constexpr const char* kSacInputs =
+    "its tanh-squashed policy has no residual form here, and its networks take the camera";
 }  // namespace
 
-std::vector<DrivingRoute> profile_routes(const TrainingRoutes& routes) { return training_routes(routes); }
-
-TrainProfile train_profile(const std::string& name) {
-  if (name == "quick") return quick_profile();
-  if (name == "full") return full_profile();
-  throw InputError("train: unknown profile \"" + name + "\" (known: quick, full)");
+const std::vector<TrainingMethod>& training_method_table() {
+  static const std::vector<TrainingMethod> table = {
+      {"teacher", "PPO on the privileged observation (MPPI-d waypoints, exact height map)", false, nullptr,
+       &train_teacher, PolicyRole::teacher, "PPO teacher on MPPI-d waypoints and the exact height map (privileged)"},
+      {"tadpo", "the teacher's buffer, then PPO + TAD minibatches on the student observation", true, nullptr,
+       &train_tadpo, PolicyRole::student, "TADPO student: depth camera, proprioception and MPPI-s waypoints"},
+      {"ppo", "PPO on the student observation (depth camera, MPPI-s waypoints): vanilla PPO", false, nullptr,
+       &train_ppo, PolicyRole::student, "vanilla PPO on the student observation (depth camera, MPPI-s waypoints)"},
+      {"ppo+bc", "PPO on the student observation plus a BC term on the teacher's buffer", true, nullptr,
+       &train_ppo_bc, PolicyRole::student,
+       "PPO plus a BC term toward the teacher's actions, on the student observation"},
+      {"bc", "behaviour cloning on the teacher's buffer (student observations)", true, nullptr, &train_bc,
+       PolicyRole::student, "behaviour cloning of the teacher on the student observation (teacher buffer)"},
+      {"dagger", "DAgger: the teacher labels the states the teacher / student mixture drives to", true, nullptr,
+       &train_dagger, PolicyRole::student, "DAgger: the student trained on teacher labels of its own states"},
+      {"iql", "implicit Q-learning on the teacher's buffer (student observations)", true, nullptr, &train_iql,
+       PolicyRole::student, "implicit Q-learning on the teacher's data, student observation"},
+      {"sac", "SAC on the student observation", false, kSacInputs, &train_sac, PolicyRole::student,
+       "SAC on the student observation (depth camera, MPPI-s waypoints), tanh(mean) at test time"},
+      {"sac+teacher", "SAC with half of the replay buffer the teacher's frozen transitions", true, kSacInputs,
+       &train_sac_teacher, PolicyRole::student,
+       "SAC with half of the replay buffer pre-filled by the privileged teacher (student observations)"},
+  };
+  return table;
 }
 
-nlohmann::json to_json(const TrainProfile& p) {
-  return {{"name", p.name},
-          {"routes", routes_json(p.routes)},
-          {"num_envs", p.num_envs},
-          {"threads", p.threads},
-          {"observation", to_json(p.env.inputs)},
-          {"reward", to_json(p.env.reward)},
-          {"teacher_ppo", to_json(p.teacher_ppo)},
-          {"teacher_network", to_json(p.teacher_network)},
-          {"student_ppo", to_json(p.student_ppo)},
-          {"student_network", to_json(p.student_network)},
-          {"tadpo", to_json(p.tadpo)},
-          {"sac", to_json(p.sac)},
-          {"sac_network", to_json(p.sac_network)},
-          {"ppo_bc", to_json(p.ppo_bc)},
-          {"bc", to_json(p.bc)},
-          {"dagger", to_json(p.dagger)},
-          {"iql", to_json(p.iql)},
-          {"offline_teacher_steps_per_env", p.offline_teacher_steps_per_env},
-          {"evaluation_steps_per_env", p.evaluation_steps_per_env},
-          {"checkpoint_every", p.checkpoint_every}};
-}
-
-TeacherData fill_teacher_buffer_reporting(VecEnv& env, TeacherPolicy& teacher, int steps_per_env, double gamma,
-                                          double lambda, uint64_t seed, std::ostream* progress) {
-  const auto t0 = Clock::now();
-  TeacherData data = fill_teacher_buffer(env, teacher, steps_per_env, gamma, lambda, seed);
-  const long long steps = data.buffer.size();
-  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  int successes = 0;
-  for (const EpisodeSummary& e : data.episodes) successes += e.success ? 1 : 0;
-  char line[200];
-  std::snprintf(line, sizeof line, "teacher buffer: %lld steps in %.1f s (%.0f steps/s), %zu episodes, %d successes",
-                steps, seconds, steps / std::max(seconds, 1e-9), data.episodes.size(), successes);
-  say(progress, line);
-  return data;
+const TrainingMethod& training_method(const std::string& name) {
+  for (const TrainingMethod& method : training_method_table())
+    if (method.name == name) return method;
+  std::string known;
+  for (const std::string& m : training_methods()) known += (known.empty() ? "" : ", ") + m;
+  throw InputError("train: unknown method \"" + name + "\" (known: " + known + ")");
 }
 
 const std::vector<std::string>& training_methods() {
-  static const std::vector<std::string> methods = {"teacher", "tadpo", "ppo",  "ppo+bc",     "bc",
-                                                   "dagger",  "iql",   "sac",  "sac+teacher"};
-  return methods;
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out;
+    for (const TrainingMethod& method : training_method_table()) out.push_back(method.name);
+    return out;
+  }();
+  return names;
 }
 
-void apply_student_base(const TrainOptions& options, TrainProfile& profile) {
-  const std::string& method = options.method;
-  if (!options.student_base.empty()) {
-    if (method == "teacher") throw InputError("train: --student-base applies to the student methods, not the teacher");
-    if (method == "sac" || method == "sac+teacher")
-      throw InputError("train: --student-base is not available for " + method +
-                       " (its tanh-squashed policy has no residual form here)");
-    if (options.student_base != "none" && options.student_base != "pid")
-      throw InputError("train: --student-base must be none or pid, not \"" + options.student_base + "\"");
-    profile.env.inputs.student_base = options.student_base == "pid" ? TeacherBase::pid : TeacherBase::none;
-  }
-  if (!options.student_sensor.empty()) {
-    if (method == "teacher") throw InputError("train: --student-sensor applies to the student methods, not the teacher");
-    if (method == "sac" || method == "sac+teacher")
-      throw InputError("train: --student-sensor is not available for " + method + " (its networks take the camera)");
-    if (options.student_sensor != "depth" && options.student_sensor != "height_patch")
-      throw InputError("train: --student-sensor must be depth or height_patch, not \"" + options.student_sensor + "\"");
-    profile.env.inputs.student_sensor =
-        options.student_sensor == "depth" ? StudentSensor::depth : StudentSensor::height_patch;
-  }
-  if (!options.student_guidance.empty()) {
-    if (method == "teacher" || method == "sac" || method == "sac+teacher")
-      throw InputError("train: --student-guidance applies to the student methods but sac and sac+teacher, not " + method);
-    if (options.student_guidance != "sparse" && options.student_guidance != "dense")
-      throw InputError("train: --student-guidance must be sparse or dense, not \"" + options.student_guidance + "\"");
-    profile.env.inputs.student_guidance =
-        options.student_guidance == "sparse" ? StudentGuidance::sparse : StudentGuidance::dense;
-  }
-  if (method == "teacher") profile.env.inputs.student_base = TeacherBase::none;
-  if (profile.env.inputs.student_base == TeacherBase::pid) {
-    profile.student_network.base_action_offset = student_base_offset(profile.env.inputs);
-    profile.student_network.initial_log_std = std::min(profile.student_network.initial_log_std, -1.0);
-  }
+bool learns_from_teacher(const std::string& method) {
+  for (const TrainingMethod& m : training_method_table())
+    if (m.name == method) return m.learns_from_teacher;
+  return false;
 }
-
-void prepare_run_folder(const TrainOptions& options, const std::filesystem::path& out) {
-  if (!options.overwrite) refuse_to_replace_run(out, /*resumable=*/false);
-  std::error_code ec;
-  std::filesystem::create_directories(out, ec);
-  if (ec) throw InputError(out.string() + ": cannot create the output folder: " + ec.message());
-}
-
-bool learns_from_teacher(const std::string& method) { return method != "teacher" && method != "ppo" && method != "sac"; }
 
 TrainResult run_training(const TrainOptions& options, std::ostream* progress) {
-  const std::string& method = options.method;
-  if (!options.teacher_base.empty() && method != "teacher")
-    throw InputError("train: --teacher-base applies to the teacher only, not " + method);
-  if (method == "sac" || method == "sac+teacher") return run_sac_training(options, train_profile(options.profile), progress);
-  if (method == "bc" || method == "dagger" || method == "iql")
-    return run_imitation_training(options, train_profile(options.profile), progress);
-  if (method != "teacher" && method != "tadpo" && method != "ppo" && method != "ppo+bc") {
-    std::string known;
-    for (const auto& m : training_methods()) known += (known.empty() ? "" : ", ") + m;
-    throw InputError("train: unknown method \"" + method + "\" (known: " + known + ")");
-  }
-  const bool with_teacher = method == "tadpo" || method == "ppo+bc";
-  TrainProfile profile = train_profile(options.profile);
-  if (!options.teacher_base.empty()) {
-    if (options.teacher_base != "none" && options.teacher_base != "pid")
-      throw InputError("train: --teacher-base must be none or pid, not \"" + options.teacher_base + "\"");
-    profile.env.inputs.teacher_base = options.teacher_base == "pid" ? TeacherBase::pid : TeacherBase::none;
-  }
-  const auto start = Clock::now();
-  const std::filesystem::path out = options.out.empty() ? default_run_dir(method, options.seed) : options.out;
-
-  // tadpo, ppo+bc: the teacher and the observation config it was trained with, checked before any work
-  std::optional<DrivingPolicy> teacher;
-  std::filesystem::path teacher_file;
-  if (with_teacher) {
-    const std::filesystem::path& file = teacher_file =
-        options.teacher.empty() ? default_checkpoint("teacher") : options.teacher;
-    teacher = load_driving_policy(file, PolicyRole::teacher);
-    profile.env.inputs = teacher->inputs;
-    say(progress, "teacher: " + file.string() + " (" + std::to_string(teacher->metadata.steps) + " steps)");
-  }
-
-  apply_student_base(options, profile);
-  if (method == "teacher" && profile.env.inputs.teacher_base == TeacherBase::pid) {
-    profile.teacher_network.base_action_offset = teacher_base_offset(profile.env.inputs);
-    // the base already drives: exploration noise of std 0.6 (log-std -0.5) on top of it mostly
-    // weaves the vehicle off its path, so a residual teacher starts at std 0.37
-    profile.teacher_network.initial_log_std = std::min(profile.teacher_network.initial_log_std, -1.0);
-  }
-  prepare_run_folder(options, out);
-
-  const auto routes = std::make_shared<const std::vector<DrivingRoute>>(training_routes(profile.routes));
-  say(progress, method + " [" + profile.name + ", seed " + std::to_string(options.seed) + "]: " +
-                    std::to_string(routes->size()) + " routes, " + std::to_string(profile.num_envs) + " envs on " +
-                    std::to_string(profile.threads) + " threads -> " + out.string());
-  ThreadPool pool(profile.threads);
-  const PolicyRole role = method == "teacher" ? PolicyRole::teacher : PolicyRole::student;
-  PpoConfig ppo = role == PolicyRole::teacher ? profile.teacher_ppo : profile.student_ppo;
-  ppo.seed = derive_seed(options.seed, {hash_name("train"), hash_name(method.c_str())});
-
-  TrainResult result;
-  std::optional<TeacherData> teacher_data;
-  if (teacher) {
-    DrivingEnvConfig buffer_env = profile.env;
-    buffer_env.observation = DrivingObservationKind::student;
-    buffer_env.privileged_teacher = true;
-    auto envs = make_driving_envs(routes, buffer_env, profile.num_envs, &pool);
-    ActorCriticTeacher frozen(*teacher->network, /*privileged=*/true);
-    const int teacher_steps =
-        method == "ppo+bc" ? profile.ppo_bc.teacher_steps_per_env : profile.tadpo.teacher_steps_per_env;
-    teacher_data = fill_teacher_buffer_reporting(*envs, frozen, teacher_steps, ppo.gamma, ppo.gae_lambda,
-                                                 derive_seed(ppo.seed, {hash_name("teacher-buffer")}), progress);
-    result.teacher_buffer_steps = teacher_data->buffer.size();
-  }
-
-  DrivingEnvConfig env_config = profile.env;
-  env_config.observation = role == PolicyRole::teacher ? DrivingObservationKind::teacher : DrivingObservationKind::student;
-  env_config.privileged_teacher = false;
-  auto envs = make_driving_envs(routes, env_config, profile.num_envs, &pool);
-  const ActorCriticConfig network_config =
-      role == PolicyRole::teacher ? profile.teacher_network : profile.student_network;
-  ActorCritic policy(envs->layout(), 2, network_config, derive_seed(ppo.seed, {hash_name("network")}));
-  PpoTrainer trainer(*envs, policy, ppo);
-  if (teacher_data && method == "tadpo") trainer.set_teacher_data(std::move(*teacher_data), profile.tadpo);
-  if (teacher_data && method == "ppo+bc") trainer.set_bc_data(std::move(*teacher_data), profile.ppo_bc);
-
-  nlohmann::json run = {{"method", method}, {"seed", options.seed}, {"profile", to_json(profile)}};
-  if (teacher) run["teacher_checkpoint"] = teacher_file.string();
-  const auto save = [&](long long steps) {
-    nn::TrainingMetadata metadata;
-    metadata.method = method;
-    metadata.seed = options.seed;
-    metadata.steps = steps;
-    metadata.extra = {{"profile", profile.name}, {"ppo", to_json(ppo)}};
-    if (method == "tadpo") metadata.extra["tadpo"] = to_json(profile.tadpo);
-    if (method == "ppo+bc") metadata.extra["ppo_bc"] = to_json(profile.ppo_bc);
-    save_driving_policy(out / "policy.ckpt", policy, role, profile.env.inputs, metadata);
-  };
-  result.last = train_loop(trainer, profile, method + " (seed " + std::to_string(options.seed) + ")", out, save,
-                           progress);
-  result.env_steps = trainer.env_steps();
-  result.checkpoint = out / "policy.ckpt";
-  result.seconds = std::chrono::duration<double>(Clock::now() - start).count();
-  run["env_steps"] = result.env_steps;
-  run["teacher_buffer_steps"] = result.teacher_buffer_steps;
-  run["wall_time_s"] = result.seconds;
-  run["final_return"] = result.last.episodic_return;
-  run["final_success_rate"] = result.last.success_rate;
-  write_file_atomic(out / "run.json", run.dump(2) + "\n");
-  say(progress, "wrote " + result.checkpoint.string() + ", training.csv, learning_curve.png, run.json");
-  return result;
+  const TrainingMethod& method = training_method(options.method);
+  TrainingRun run(options, method, progress);
+  return method.recipe(run);
 }
 
 }  // namespace offroad::learning

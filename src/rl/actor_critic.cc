@@ -2,7 +2,7 @@
 
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 namespace {
 
@@ -169,14 +169,4 @@ void ActorCritic::visit_parameters(const std::string& prefix,
   distribution_.visit_parameters(prefix + "distribution.", visit);
 }
 
-void ActorCritic::save_to(nn::CheckpointWriter& writer, const std::string& name) const {
-  writer.add_module(name, *this);
-  writer.add_normalizer(name, normalizer_);
-}
-
-void ActorCritic::load_from(const nn::CheckpointReader& reader, const std::string& name) {
-  reader.load_module(name, *this);
-  reader.load_normalizer(name, normalizer_);
-}
-
-}  // namespace offroad::learning
+}  // namespace offroad::rl

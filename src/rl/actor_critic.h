@@ -12,9 +12,10 @@
 #include "nn/distributions.h"
 #include "nn/layers.h"
 #include "nn/normalizer.h"
+#include "rl/policy.h"
 #include "rl/vec_env.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 struct ActorCriticConfig {
   std::vector<int> actor_hidden = {64, 64};
@@ -47,15 +48,16 @@ struct ActorCriticOutput {
   nn::RowVector value;
 };
 
-class ActorCritic : public nn::Module {
+class ActorCritic : public Policy {
  public:
   /// Builds and initialises the networks from `seed` (the policy mean's last layer with gain 0.01,
   /// the value's with gain 1, as in CleanRL / SB3).
   ActorCritic(const ObservationLayout& layout, int action_size, const ActorCriticConfig& config, uint64_t seed);
 
-  const ObservationLayout& layout() const { return layout_; }
-  int action_size() const { return distribution_.action_size(); }
+  const ObservationLayout& layout() const override { return layout_; }
+  int action_size() const override { return distribution_.action_size(); }
   const ActorCriticConfig& config() const { return config_; }
+  nlohmann::json network_config() const override { return to_json(config_); }
 
   /// The vector observation as the networks see it (identity if normalisation is off).
   nn::Matrix normalize(const nn::Matrix& raw_vector) const;
@@ -80,16 +82,15 @@ class ActorCritic : public nn::Module {
   bool has_encoder() const { return encoder_.has_value(); }
 
   /// The deterministic action (the mean, clipped to [-1, 1]) for raw observations.
-  nn::Matrix act_deterministic(const ObservationBatch& raw) const;
+  nn::Matrix act_deterministic(const ObservationBatch& raw) const override;
 
   nlohmann::json describe() const override;
   void visit_parameters(const std::string& prefix,
                         const std::function<void(const std::string&, nn::Parameter&)>& visit) override;
 
-  /// Stores the networks as module `name` and the normaliser as normaliser `name`.
-  void save_to(nn::CheckpointWriter& writer, const std::string& name) const;
-  /// Loads what save_to() stored (InputError if the architecture differs).
-  void load_from(const nn::CheckpointReader& reader, const std::string& name);
+ protected:
+  nn::RunningNormalizer& observation_normalizer() override { return normalizer_; }
+  const nn::RunningNormalizer& observation_normalizer() const override { return normalizer_; }
 
  private:
   nn::Matrix features(const nn::Matrix& vector, const nn::Matrix& image, nn::Tape* encoder_tape) const;
@@ -101,4 +102,4 @@ class ActorCritic : public nn::Module {
   nn::RunningNormalizer normalizer_;
 };
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

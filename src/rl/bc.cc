@@ -7,7 +7,7 @@
 #include "rl/rollout.h"
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 void validate(const BcConfig& c) {
   const auto require = [](bool ok, const std::string& what) {
@@ -95,4 +95,4 @@ double BcTrainer::dataset_loss() const {
   return sum / n;
 }
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -28,7 +28,7 @@
 #include "nn/optim.h"
 #include "rl/training_log.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 /// Every BC hyperparameter.
 struct BcConfig {
@@ -85,4 +85,4 @@ class BcTrainer {
   std::chrono::steady_clock::time_point start_;
 };
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -5,7 +5,7 @@
 #include "rl/bc.h"
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 void validate(const DaggerConfig& c) {
   const auto require = [](bool ok, const std::string& what) {
@@ -120,4 +120,4 @@ IterationStats DaggerTrainer::iterate() {
   return stats;
 }
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

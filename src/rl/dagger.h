@@ -26,7 +26,7 @@
 #include "rl/training_log.h"
 #include "rl/vec_env.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 /// Every DAgger hyperparameter.
 struct DaggerConfig {
@@ -85,4 +85,4 @@ class DaggerTrainer {
   std::chrono::steady_clock::time_point start_;
 };
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -6,7 +6,7 @@
 #include "rl/losses.h"
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 namespace {
 
@@ -225,4 +225,4 @@ IterationStats IqlTrainer::iterate() {
   return stats;
 }
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

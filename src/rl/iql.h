@@ -33,7 +33,7 @@
 #include "rl/teacher_buffer.h"
 #include "rl/training_log.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 /// Every IQL hyperparameter (defaults: the paper's locomotion settings).
 struct IqlConfig {
@@ -121,4 +121,4 @@ class IqlTrainer {
   std::chrono::steady_clock::time_point start_;
 };
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

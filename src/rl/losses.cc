@@ -5,7 +5,7 @@
 
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 double row_mean(const nn::RowVector& x) { return x.size() ? x.cast<double>().mean() : 0.0; }
 
@@ -168,4 +168,4 @@ double expectile_loss(const nn::RowVector& u, double tau, nn::RowVector* grad) {
   return sum / double(n);
 }
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

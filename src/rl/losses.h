@@ -19,7 +19,7 @@
 #include "rl/actor_critic.h"
 #include "rl/rollout.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 /// PPO's loss coefficients.
 struct PpoLossConfig {
@@ -75,4 +75,4 @@ double expectile_loss(const nn::RowVector& u, double tau, nn::RowVector* grad = 
 double row_mean(const nn::RowVector& x);
 double row_std(const nn::RowVector& x);
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

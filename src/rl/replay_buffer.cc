@@ -6,7 +6,7 @@
 
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 ReplayBuffer::ReplayBuffer(long capacity, const ObservationLayout& layout, int action_size, ReplayImageRange range)
     : capacity_(capacity), layout_(layout), action_size_(action_size), range_(range) {
@@ -127,4 +127,4 @@ ReplayBatch ReplayBuffer::sample(int n, Rng& rng) const {
   return gather(indices);
 }
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

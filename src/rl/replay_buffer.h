@@ -22,7 +22,7 @@
 #include "core/random.h"
 #include "rl/vec_env.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 /// The range the image values are quantised over (values outside are clamped).
 struct ReplayImageRange {
@@ -92,4 +92,4 @@ class ReplayBuffer {
   std::vector<uint8_t> images_, next_images_, terminated_;
 };
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -5,7 +5,7 @@
 
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 GaeResult compute_gae(int steps, int envs, const std::vector<float>& rewards, const std::vector<float>& values,
                       const std::vector<uint8_t>& terminated, const std::vector<uint8_t>& truncated,
@@ -134,4 +134,4 @@ std::vector<std::vector<int>> shuffled_minibatches(int n, int minibatch_size, Rn
   return out;
 }
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -9,7 +9,7 @@
 #include "core/random.h"
 #include "rl/vec_env.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 /// GAE(gamma, lambda) over a steps x envs rollout (all arrays time-major, index t * envs + e).
 ///
@@ -80,4 +80,4 @@ class RolloutBuffer {
 /// one holds the remainder, if any).
 std::vector<std::vector<int>> shuffled_minibatches(int n, int minibatch_size, Rng& rng);
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -6,7 +6,7 @@
 #include "rl/actor_critic.h"
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 namespace {
 
@@ -518,4 +518,4 @@ IterationStats SacTrainer::iterate() {
   return stats;
 }
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

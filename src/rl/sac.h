@@ -1,7 +1,7 @@
 // Soft actor-critic (Haarnoja et al. 2018, with automatic entropy tuning), the `sac` and
 // `sac+teacher` rows of docs/method.md ("SAC and SAC+Teacher"). Read top to bottom: configuration,
 // the networks, the three losses (each with its hand-written backward pass), the trainer. The
-// driving checkpoint of a SAC policy is learning/sac_checkpoint.h.
+// actor is an rl::Policy (policy.h), stored and driven as every learned policy is.
 //
 // Networks (SB3 / CleanRL conventions in spirit):
 //  - actor: [normalised vector; CNN(image)] -> MLP -> (mean, raw log-std), log_std = lo + (hi - lo)
@@ -57,12 +57,13 @@
 #include "nn/layers.h"
 #include "nn/normalizer.h"
 #include "nn/optim.h"
+#include "rl/policy.h"
 #include "rl/replay_buffer.h"
 #include "rl/teacher_buffer.h"
 #include "rl/training_log.h"
 #include "rl/vec_env.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 // ---- configuration ---------------------------------------------------------------------------
 
@@ -121,12 +122,13 @@ struct SacActorTape {
 };
 
 /// The policy: mean and bounded log-std of the pre-tanh Gaussian, and the observation normaliser.
-class SacActor : public nn::Module {
+class SacActor : public Policy {
  public:
   SacActor(const ObservationLayout& layout, int action_size, const SacNetworkConfig& config, uint64_t seed);
-  const ObservationLayout& layout() const { return layout_; }
-  int action_size() const { return action_size_; }
+  const ObservationLayout& layout() const override { return layout_; }
+  int action_size() const override { return action_size_; }
   const SacNetworkConfig& config() const { return config_; }
+  nlohmann::json network_config() const override { return to_json(config_); }
 
   /// The vector observation as the networks see it (identity if normalisation is off).
   nn::Matrix normalize(const nn::Matrix& raw_vector) const;
@@ -143,11 +145,15 @@ class SacActor : public nn::Module {
   /// Accumulates the parameter gradients for dL/dmean and dL/dlog_std.
   void backward(const nn::Matrix& grad_mean, const nn::Matrix& grad_log_std, const SacActorTape& tape);
   /// tanh(mean) for raw observations: the deterministic test-time action.
-  nn::Matrix act_deterministic(const ObservationBatch& raw) const;
+  nn::Matrix act_deterministic(const ObservationBatch& raw) const override;
 
   nlohmann::json describe() const override;
   void visit_parameters(const std::string& prefix,
                         const std::function<void(const std::string&, nn::Parameter&)>& visit) override;
+
+ protected:
+  nn::RunningNormalizer& observation_normalizer() override { return normalizer_; }
+  const nn::RunningNormalizer& observation_normalizer() const override { return normalizer_; }
 
  private:
   ObservationLayout layout_;
@@ -271,4 +277,4 @@ class SacTrainer {
   std::chrono::steady_clock::time_point start_;
 };
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -2,7 +2,7 @@
 
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 std::vector<MinibatchSource> tadpo_schedule(int student_minibatches, int teacher_minibatches, double p, Rng& rng) {
   if (!(p >= 0.0 && p <= 1.0)) throw InputError("tadpo: teacher probability p = " + std::to_string(p) + " must be in [0, 1]");
@@ -20,4 +20,4 @@ std::vector<MinibatchSource> tadpo_schedule(int student_minibatches, int teacher
   return order;
 }
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

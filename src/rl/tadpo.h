@@ -7,7 +7,7 @@
 
 #include "core/random.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 enum class MinibatchSource { student, teacher };
 
@@ -17,4 +17,4 @@ enum class MinibatchSource { student, teacher };
 /// used up (teacher minibatches left over are not used in that epoch).
 std::vector<MinibatchSource> tadpo_schedule(int student_minibatches, int teacher_minibatches, double p, Rng& rng);
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

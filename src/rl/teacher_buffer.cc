@@ -4,7 +4,7 @@
 
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 ActorCriticTeacher::ActorCriticTeacher(const ActorCritic& network, bool privileged)
     : network_(network), privileged_(privileged) {}
@@ -87,4 +87,4 @@ NextState next_state(const TeacherData& data, int sample) {
   return {&data.last_observations, sample % b.envs()};
 }
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -12,7 +12,7 @@
 #include "rl/rollout.h"
 #include "rl/vec_env.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 /// A policy that acts for the teacher buffer: actions sampled from mu(. | s_teacher), their
 /// log-probabilities and the teacher's critic values. It reads whichever observation part it needs
@@ -78,4 +78,4 @@ NextState next_state(const TeacherData& data, int sample);
 TeacherData fill_teacher_buffer(VecEnv& env, TeacherPolicy& teacher, int steps_per_env, double gamma, double lambda,
                                 uint64_t seed);
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

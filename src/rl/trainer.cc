@@ -6,7 +6,7 @@
 #include "offroad/error.h"
 #include "rl/tadpo.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 namespace {
 
@@ -253,4 +253,4 @@ void PpoTrainer::train(TrainingLog* log, std::ostream* progress) {
   }
 }
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

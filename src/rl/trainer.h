@@ -24,7 +24,7 @@
 #include "rl/training_log.h"
 #include "rl/vec_env.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 /// Every PPO hyperparameter (the defaults, and where they differ from SB3's: docs/method.md,
 /// "Hyperparameters").
@@ -109,4 +109,4 @@ class PpoTrainer {
   std::chrono::steady_clock::time_point start_;
 };
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -12,7 +12,7 @@
 #include "core/paths.h"
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 namespace {
 
@@ -155,4 +155,4 @@ void TrainingLog::append(const IterationStats& stats) {
   history_.push_back(stats);
 }
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

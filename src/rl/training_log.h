@@ -9,7 +9,7 @@
 
 #include "core/paths.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 /// One training iteration. Losses an algorithm does not have are NaN (written as empty CSV cells).
 struct IterationStats {
@@ -76,4 +76,4 @@ class TrainingLog {
   std::vector<IterationStats> history_;
 };
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -5,7 +5,7 @@
 #include "core/random.h"
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 namespace {
 
@@ -144,4 +144,4 @@ VecStep ThreadedVecEnv::step(const nn::Matrix& actions) {
   return out;
 }
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -14,7 +14,7 @@
 #include "core/thread_pool.h"
 #include "nn/module.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 
 /// Sizes of the parts of an observation. A part of size 0 is absent.
 struct ObservationLayout {
@@ -142,4 +142,4 @@ class ThreadedVecEnv : public VecEnv {
   int action_size_ = 0;
 };
 
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -43,11 +43,11 @@ TEST(DrivingEnv, ObservationsHaveTheDeclaredLayout) {
   config.observation = DrivingObservationKind::student;
   config.privileged_teacher = true;
   DrivingEnv env(flat_routes(4), config);
-  const ObservationLayout layout = env.layout();
+  const rl::ObservationLayout layout = env.layout();
   EXPECT_EQ(layout.vector_size, 8 + 4);
   EXPECT_EQ(layout.image_size(), 2 * 64 * 64);
   EXPECT_EQ(layout.privileged_size, 8 + 20 + 3 + 15 * 15);
-  EnvObservation obs = env.reset(1);
+  rl::EnvObservation obs = env.reset(1);
   ASSERT_EQ(obs.vector.size(), 12u);
   ASSERT_EQ(obs.image.size(), 2u * 64 * 64);
   ASSERT_EQ(obs.privileged.size(), size_t(layout.privileged_size));
@@ -58,7 +58,7 @@ TEST(DrivingEnv, ObservationsHaveTheDeclaredLayout) {
   for (int i = 31; i < layout.privileged_size; ++i) EXPECT_NEAR(obs.privileged[i], obs.privileged[31], 1e-3);
   float contrast = 0.0f;
   for (int k = 0; k < 5; ++k) {
-    EnvStep step = env.step(follow_waypoints(obs.privileged, 0.6f));
+    rl::EnvStep step = env.step(follow_waypoints(obs.privileged, 0.6f));
     obs = step.observation;
   }
   for (size_t i = 0; i < 64 * 64; ++i) contrast = std::max(contrast, std::abs(obs.image[i] - obs.image[i + 64 * 64]));
@@ -67,14 +67,14 @@ TEST(DrivingEnv, ObservationsHaveTheDeclaredLayout) {
 
 // Everything an episode's first steps give the learner, flattened: observations and rewards.
 std::vector<float> episode_start(DrivingEnv& env, uint64_t seed) {
-  EnvObservation obs = env.reset(seed);
+  rl::EnvObservation obs = env.reset(seed);
   std::vector<float> out;
-  auto record = [&out](const EnvObservation& o) {
+  auto record = [&out](const rl::EnvObservation& o) {
     for (const auto* part : {&o.vector, &o.image, &o.privileged}) out.insert(out.end(), part->begin(), part->end());
   };
   record(obs);
   for (int t = 0; t < 6; ++t) {
-    EnvStep step = env.step({0.3f, 0.6f});
+    rl::EnvStep step = env.step({0.3f, 0.6f});
     record(step.observation);
     out.push_back(static_cast<float>(step.reward));
   }
@@ -147,10 +147,10 @@ TEST(DrivingEnv, RewardsProgressAndEndsEpisodes) {
   };
   auto drive = [](const DrivingEnvConfig& config) {
     DrivingEnv env(flat_routes(4), config);
-    EnvObservation obs = env.reset(3);
+    rl::EnvObservation obs = env.reset(3);
     Drive d;
     for (int t = 0; t < 600 && !d.ended; ++t) {
-      EnvStep step = env.step(follow_waypoints(obs.vector, 0.7f));
+      rl::EnvStep step = env.step(follow_waypoints(obs.vector, 0.7f));
       d.reward += step.reward;
       d.ended = step.terminated || step.truncated;
       d.success = step.success;
@@ -182,22 +182,22 @@ TEST(DrivingLearning, PpoOnPrivilegedObservationRaisesTheReturn) {
   config.inputs.height_patch_size = 5;
   config.inputs.dense_source = DenseSource::reference;  // PPO itself is under test, not the guidance
   auto envs = make_driving_envs(flat_routes(8), config, 8, &pool);
-  ActorCriticConfig network;
+  rl::ActorCriticConfig network;
   network.initial_log_std = -0.5;
-  ActorCritic policy(envs->layout(), 2, network, 1);
-  PpoConfig ppo;
+  rl::ActorCritic policy(envs->layout(), 2, network, 1);
+  rl::PpoConfig ppo;
   ppo.steps_per_env = 128;
   ppo.total_steps = 8LL * 128 * 16;
   ppo.minibatch_size = 256;
   ppo.learning_rate = 1e-3;
   ppo.seed = 2;
-  PpoTrainer trainer(*envs, policy, ppo);
+  rl::PpoTrainer trainer(*envs, policy, ppo);
   const auto t0 = std::chrono::steady_clock::now();
-  std::vector<IterationStats> history;
+  std::vector<rl::IterationStats> history;
   while (trainer.iteration() < trainer.total_iterations()) history.push_back(trainer.iterate());
   // The first iterations' episodes are the untrained policy's (the first may have none finished).
-  const IterationStats& early = std::isfinite(history[0].episodic_return) ? history[0] : history[1];
-  const IterationStats& last = history.back();
+  const rl::IterationStats& early = std::isfinite(history[0].episodic_return) ? history[0] : history[1];
+  const rl::IterationStats& last = history.back();
   std::printf("flat driving: return %.2f -> %.2f, success %.2f -> %.2f in %.1f s\n", early.episodic_return,
               last.episodic_return, early.success_rate, last.success_rate,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());

@@ -3,9 +3,6 @@
 // controller.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
-#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -16,25 +13,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../cli/command.h"
+
+namespace offroad {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct CommandResult {
-  int code = -1;
-  std::string output;
-};
-
-CommandResult run(const std::string& args) {
-  const std::string cmd = std::string(OFFROAD_BINARY) + " " + args + " 2>&1";
-  CommandResult r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), buf.size(), pipe)) r.output += buf.data();
-  const int status = pclose(pipe);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using test::CommandResult;
+using test::run;
 
 std::vector<std::string> split(const std::string& line) {
   std::vector<std::string> cells;
@@ -76,8 +63,7 @@ void expect_drives(const std::string& controller, const fs::path& checkpoint, co
 }
 
 TEST(SacPipeline, QuickSacAndSacTeacherTrainAndDrive) {
-  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "sac_pipeline";
-  fs::remove_all(dir);
+  const fs::path dir = test::temp_dir("sac_pipeline");
   const fs::path teacher = dir / "teacher", sac = dir / "sac", sac_teacher = dir / "sac_teacher";
   const CommandResult t = run("train teacher --profile quick --seed 4 --out " + teacher.string());
   ASSERT_EQ(t.code, 0) << t.output;
@@ -115,16 +101,13 @@ TEST(SacPipeline, QuickSacAndSacTeacherTrainAndDrive) {
   expect_drives("sac", sac / "policy.ckpt", dir / "eval_sac");
   expect_drives("sac+teacher", sac_teacher / "policy.ckpt", dir / "eval_sac_teacher");
 
-  // a PPO-style checkpoint is not a SAC policy: the controller refuses it before any episode, naming the file
+  // every method's checkpoint is one format, but the teacher's is no student: the controller refuses
+  // it before any episode (exit 2, nothing written), naming the file
   const std::string wrong = "'{\"checkpoint\": \"" + (teacher / "policy.ckpt").string() + "\"}'";
   const CommandResult w = run("eval --controller sac --suite hybrid --routes 1 --config " + wrong + " --out " +
                               (dir / "wrong").string());
-  // before any episode: exit 2, nothing written
-  EXPECT_EQ(w.code, 2) << w.output;
-  EXPECT_NE(w.output.find("offroad: error: controller \"sac\" cannot start: " + (teacher / "policy.ckpt").string()),
-            std::string::npos)
-      << w.output;
-  EXPECT_NE(w.output.find("not a SAC policy"), std::string::npos) << w.output;
+  test::expect_input_error(w, "controller \"sac\" cannot start: " + (teacher / "policy.ckpt").string() +
+                                  ": holds a teacher policy, but a student is needed");
   EXPECT_FALSE(fs::exists(dir / "wrong" / "episodes.jsonl"));
 }
 
@@ -132,8 +115,8 @@ TEST(SacPipeline, SacTeacherWithoutATeacherNamesTheFile) {
   const fs::path missing = fs::path(OFFROAD_TEST_TMP) / "no_such_sac_teacher.ckpt";
   const CommandResult t = run("train sac+teacher --profile quick --teacher " + missing.string() + " --out " +
                               (fs::path(OFFROAD_TEST_TMP) / "sac_no_teacher").string());
-  EXPECT_EQ(t.code, 2) << t.output;
-  EXPECT_NE(t.output.find("no_such_sac_teacher.ckpt"), std::string::npos) << t.output;
+  test::expect_input_error(t, "no_such_sac_teacher.ckpt");
 }
 
 }  // namespace
+}  // namespace offroad

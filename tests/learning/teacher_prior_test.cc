@@ -31,10 +31,10 @@ std::filesystem::path scratch(const std::string& name) {
 // an untrained teacher (and student) checkpoint of the default observation config
 std::filesystem::path write_policy(const std::filesystem::path& dir, PolicyRole role) {
   DrivingObservationConfig inputs;
-  ActorCriticConfig config;
+  rl::ActorCriticConfig config;
   config.actor_hidden = config.critic_hidden = {16};
   if (role == PolicyRole::student) config.encoder.convs = {{4, 8, 4}};
-  ActorCritic network(policy_layout(role, inputs), 2, config, 3);
+  rl::ActorCritic network(policy_layout(role, inputs), 2, config, 3);
   nn::TrainingMetadata meta;
   meta.method = role == PolicyRole::teacher ? "teacher" : "tadpo";
   const auto file = dir / (meta.method + ".ckpt");
@@ -53,7 +53,7 @@ Route straight_route(double length) {
 }
 
 // Sets the actor's weights to zero: its mean output is then the base action (or 0 without a base).
-void zero_actor(ActorCritic& network) {
+void zero_actor(rl::ActorCritic& network) {
   network.visit_parameters("", [](const std::string& name, nn::Parameter& p) {
     if (name.find("actor") != std::string::npos) p.value.setZero();
   });
@@ -61,7 +61,7 @@ void zero_actor(ActorCritic& network) {
 
 // Saves `network` as a `method` checkpoint at `file` and drives one episode of `route` with the
 // registry's `method` controller loading it.
-EpisodeRecord drive_checkpoint(const ActorCritic& network, PolicyRole role, const DrivingObservationConfig& inputs,
+EpisodeRecord drive_checkpoint(const rl::ActorCritic& network, PolicyRole role, const DrivingObservationConfig& inputs,
                                const std::string& method, const std::filesystem::path& file, const Route& route,
                                const std::shared_ptr<const Terrain>& terrain, uint64_t seed) {
   nn::TrainingMetadata meta;
@@ -181,10 +181,10 @@ TEST(ResidualTeacher, ZeroNetworkOnThePidBaseDrivesToTheGoal) {
     DrivingObservationConfig inputs;
     inputs.dense_source = DenseSource::reference;  // no MPPI-d: the test is about the base
     inputs.teacher_base = residual ? TeacherBase::pid : TeacherBase::none;
-    ActorCriticConfig config;
+    rl::ActorCriticConfig config;
     config.actor_hidden = config.critic_hidden = {16};
     config.base_action_offset = teacher_base_offset(inputs);
-    ActorCritic network(teacher_layout(inputs), 2, config, 5);
+    rl::ActorCritic network(teacher_layout(inputs), 2, config, 5);
     ASSERT_EQ(teacher_base_offset(inputs), residual ? teacher_observation_size(inputs) - 2 : -1);
 
     // statistics far from zero mean / unit variance: the base rows must come through unchanged
@@ -228,10 +228,10 @@ TEST(ResidualStudent, ZeroNetworkOnThePidBaseDrivesToTheGoal) {
     inputs.student_base = residual ? TeacherBase::pid : TeacherBase::none;
     ASSERT_EQ(student_base_offset(inputs), residual ? student_vector_size(inputs) - 2 : -1);
     ASSERT_EQ(student_vector_size(inputs), 8 + 2 * inputs.sparse_points + (residual ? 2 : 0));
-    ActorCriticConfig config;
+    rl::ActorCriticConfig config;
     config.actor_hidden = config.critic_hidden = {16};
     config.base_action_offset = student_base_offset(inputs);
-    ActorCritic network(student_layout(inputs), 2, config, 6);
+    rl::ActorCritic network(student_layout(inputs), 2, config, 6);
     nn::Matrix raw = nn::Matrix::Random(student_vector_size(inputs), 16) * 3.0f;
     raw.array() += 2.0f;
     network.update_normalizer(raw);
@@ -258,7 +258,7 @@ TEST(StudentSensor, HeightPatchStudentHasNoImageAndReadsTheTerrain) {
   DrivingObservationConfig inputs;
   inputs.sparse_source = SparseSource::reference;
   inputs.student_sensor = StudentSensor::height_patch;
-  const ObservationLayout layout = student_layout(inputs);
+  const rl::ObservationLayout layout = student_layout(inputs);
   EXPECT_FALSE(layout.has_image());
   EXPECT_EQ(layout.vector_size, 8 + 2 * inputs.sparse_points + inputs.height_patch_size * inputs.height_patch_size);
   const DrivingObservationConfig back = driving_observation_config_from_json(

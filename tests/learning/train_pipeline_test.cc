@@ -3,9 +3,6 @@
 // as the `tadpo` controller from its checkpoint.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
-#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,28 +12,18 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../cli/command.h"
+
 #include "learning/learned_controllers.h"
 #include "offroad/error.h"
 
+namespace offroad {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct CommandResult {
-  int code = -1;
-  std::string output;
-};
-
-CommandResult run(const std::string& args) {
-  const std::string cmd = std::string(OFFROAD_BINARY) + " " + args + " 2>&1";
-  CommandResult r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), buf.size(), pipe)) r.output += buf.data();
-  const int status = pclose(pipe);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using test::CommandResult;
+using test::run;
 
 int csv_rows(const fs::path& file) {
   std::ifstream in(file);
@@ -46,8 +33,7 @@ int csv_rows(const fs::path& file) {
 }
 
 TEST(TrainPipeline, TeacherThenTadpoThenEvaluation) {
-  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "train_pipeline";
-  fs::remove_all(dir);
+  const fs::path dir = test::temp_dir("train_pipeline");
   const fs::path teacher = dir / "teacher", student = dir / "tadpo", eval = dir / "eval";
 
   const CommandResult t = run("train teacher --profile quick --seed 3 --out " + teacher.string());
@@ -123,8 +109,7 @@ std::vector<std::string> csv_column(const fs::path& file, const std::string& key
 }
 
 TEST(TrainPipeline, ImitationBaselinesTrainAndDriveFromTheirCheckpoints) {
-  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "train_pipeline_imitation";
-  fs::remove_all(dir);
+  const fs::path dir = test::temp_dir("train_pipeline_imitation");
   const fs::path teacher = dir / "teacher" / "policy.ckpt";
   const CommandResult t = run("train teacher --profile quick --seed 5 --out " + (dir / "teacher").string());
   ASSERT_EQ(t.code, 0) << t.output;
@@ -170,34 +155,32 @@ TEST(TrainPipeline, ImitationBaselinesTrainAndDriveFromTheirCheckpoints) {
 
 TEST(TrainPipeline, BadInputNamesTheCulprit) {
   const CommandResult m = run("train nosuch --profile quick");
-  EXPECT_EQ(m.code, 2) << m.output;
-  EXPECT_NE(m.output.find("nosuch"), std::string::npos) << m.output;
+  test::expect_input_error(m, "nosuch");
   const CommandResult p = run("train teacher --profile huge");
-  EXPECT_EQ(p.code, 2) << p.output;
-  EXPECT_NE(p.output.find("huge"), std::string::npos) << p.output;
+  test::expect_input_error(p, "huge");
   const fs::path missing = fs::path(OFFROAD_TEST_TMP) / "no_such_teacher.ckpt";
   const CommandResult t = run("train tadpo --profile quick --teacher " + missing.string() + " --out " +
                               (fs::path(OFFROAD_TEST_TMP) / "tadpo_no_teacher").string());
-  EXPECT_EQ(t.code, 2) << t.output;
-  EXPECT_NE(t.output.find("no_such_teacher.ckpt"), std::string::npos) << t.output;
+  test::expect_input_error(t, "no_such_teacher.ckpt");
 }
 
 TEST(LearnedControllers, MissingCheckpointIsAnInputErrorNamingTheFile) {
-  offroad::learning::LearnedController controller("tadpo", offroad::learning::PolicyRole::student);
+  learning::LearnedController controller("tadpo", learning::PolicyRole::student);
   controller.mutable_parameters().configure({{"checkpoint", "/nonexistent/student.ckpt"}}, "test");
-  offroad::Route route;
+  Route route;
   route.reference_path = {{0, 0}, {10, 0}};
   route.goal = {10, 0};
-  offroad::Terrain terrain;
-  offroad::EpisodeContext context;
+  Terrain terrain;
+  EpisodeContext context;
   context.route = &route;
   context.terrain = &terrain;
   try {
     controller.reset(context);
     FAIL() << "expected an InputError";
-  } catch (const offroad::InputError& e) {
+  } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/student.ckpt"), std::string::npos) << e.what();
   }
 }
 
 }  // namespace
+}  // namespace offroad

@@ -14,7 +14,7 @@
 #include "offroad/error.h"
 #include "rl_point_mass.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 namespace {
 
 using nn::testing::expect_gradient;
@@ -429,4 +429,4 @@ TEST(PpoBc, TrainerAddsTheBcTermAndPullsTowardTheTeacher) {
 }
 
 }  // namespace
-}  // namespace offroad::learning
+}  // namespace offroad::rl

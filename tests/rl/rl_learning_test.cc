@@ -6,7 +6,7 @@
 #include "rl/trainer.h"
 #include "rl_point_mass.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 namespace {
 
 using testing::evaluate_deterministic;
@@ -99,4 +99,4 @@ TEST(TadpoLearning, ScriptedTeacherMakesLearningFasterThanPpoAlone) {
 }
 
 }  // namespace
-}  // namespace offroad::learning
+}  // namespace offroad::rl

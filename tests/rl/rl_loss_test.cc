@@ -9,7 +9,7 @@
 #include "rl/tadpo.h"
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 namespace {
 
 using nn::testing::expect_gradient;
@@ -294,4 +294,4 @@ TEST(ActorCritic, CheckpointRoundTripReproducesOutputsAndNormalizer) {
 }
 
 }  // namespace
-}  // namespace offroad::learning
+}  // namespace offroad::rl

@@ -14,7 +14,7 @@
 #include "rl/teacher_buffer.h"
 #include "rl/vec_env.h"
 
-namespace offroad::learning::testing {
+namespace offroad::rl::testing {
 
 class PointMassEnv : public Env {
  public:
@@ -132,4 +132,4 @@ inline double evaluate_deterministic(const ActorCritic& policy, int episodes, ui
   return total / episodes;
 }
 
-}  // namespace offroad::learning::testing
+}  // namespace offroad::rl::testing

@@ -6,7 +6,7 @@
 #include "rl/vec_env.h"
 #include "offroad/error.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 namespace {
 
 TEST(Gae, MatchesHandComputationWithTerminationAndTruncation) {
@@ -139,4 +139,4 @@ TEST(Minibatches, CoverEveryIndexOnceAndDependOnTheSeed) {
 }
 
 }  // namespace
-}  // namespace offroad::learning
+}  // namespace offroad::rl

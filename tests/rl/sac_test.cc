@@ -1,6 +1,6 @@
 // SAC (sac.h) and its replay buffer: loss gradients against finite differences, each update
 // lowering its own loss, the direction of the entropy tuning, the teacher half of sac+teacher, the
-// checkpoint, and learning the point-mass task (rl_point_mass.h).
+// actor as a checkpointed policy, and learning the point-mass task (rl_point_mass.h).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -8,13 +8,12 @@
 #include <filesystem>
 
 #include "../nn/gradient_check.h"
-#include "learning/policy_checkpoint.h"
-#include "learning/sac_checkpoint.h"
+#include "rl/policy.h"
 #include "rl/sac.h"
 #include "offroad/error.h"
 #include "rl_point_mass.h"
 
-namespace offroad::learning {
+namespace offroad::rl {
 namespace {
 
 using nn::testing::expect_gradient;
@@ -293,12 +292,11 @@ TEST(SacTeacher, TeacherTransitionsAreFrozenWithTheirNextObservations) {
   EXPECT_THROW(other.set_teacher_data(no_next), InputError);
 }
 
-TEST(SacCheckpoint, RoundTripsTheActorAndRefusesOtherCheckpoints) {
-  const std::filesystem::path dir = std::filesystem::path(OFFROAD_TEST_TMP) / "sac";
-  std::filesystem::create_directories(dir);
-  DrivingObservationConfig inputs;
-  inputs.camera_size = 8;
-  const ObservationLayout layout = student_layout(inputs);
+TEST(SacPolicy, RoundTripsThroughACheckpointAsAPolicy) {
+  ObservationLayout layout;
+  layout.vector_size = 5;
+  layout.image_channels = 1;
+  layout.image_height = layout.image_width = 8;
   SacNetworkConfig network = small_network();
   network.normalize_observations = true;
   network.encoder.convs = {{4, 4, 2}};
@@ -308,27 +306,32 @@ TEST(SacCheckpoint, RoundTripsTheActorAndRefusesOtherCheckpoints) {
   obs.vector = random_matrix(layout.vector_size, 3, rng);
   obs.image = random_matrix(layout.image_size(), 3, rng, 0.3);
   agent.actor.update_normalizer(random_matrix(layout.vector_size, 20, rng, 2.0));
-  nn::TrainingMetadata meta;
-  meta.method = "sac";
-  save_sac_policy(dir / "policy.ckpt", agent, inputs, meta);
-  const SacPolicy loaded = load_sac_policy(dir / "policy.ckpt");
-  EXPECT_EQ(loaded.metadata.method, "sac");
-  EXPECT_EQ(loaded.inputs.camera_size, 8);
-  const nn::Matrix a = agent.actor.act_deterministic(obs), b = loaded.actor->act_deterministic(obs);
+  nn::CheckpointWriter writer(nn::TrainingMetadata{});
+  agent.actor.save_to(writer, "policy");
+  writer.add_module("critic", agent.critic);
+  const nn::CheckpointReader reader(writer.serialize(), "sac.ckpt");
+
+  const nlohmann::json config = agent.actor.network_config();
+  const JsonField field(config, "sac.ckpt", "network");
+  const std::unique_ptr<Policy> loaded = policy_from_checkpoint(reader, "policy", layout, 2, field);
+  ASSERT_NE(dynamic_cast<const SacActor*>(loaded.get()), nullptr);
+  const nn::Matrix a = agent.actor.act_deterministic(obs), b = loaded->act_deterministic(obs);
   EXPECT_EQ((a - b).norm(), 0.0f);
   EXPECT_LE(a.cwiseAbs().maxCoeff(), 1.0f);
 
-  ActorCriticConfig ppo_config;
-  ppo_config.encoder.convs = {{4, 4, 2}};
-  ActorCritic ppo(layout, 2, ppo_config, 1);
-  save_driving_policy(dir / "ppo.ckpt", ppo, PolicyRole::student, inputs, meta);
+  // a module that does not act is refused by name, and so is a policy of another shape
   try {
-    load_sac_policy(dir / "ppo.ckpt");
+    policy_from_checkpoint(reader, "critic", layout, 2, field);
     FAIL() << "expected an InputError";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("ppo.ckpt"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("\"critic\" is a SacCritic, not a policy"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(load_sac_policy(dir / "missing.ckpt"), InputError);
+  SacNetworkConfig wider = network;
+  wider.actor_hidden = {16};
+  const nlohmann::json wider_config = to_json(wider);
+  EXPECT_THROW(policy_from_checkpoint(reader, "policy", layout, 2, JsonField(wider_config, "sac.ckpt", "network")),
+               InputError);
+  EXPECT_THROW(policy_from_checkpoint(reader, "missing", layout, 2, field), InputError);
 }
 
 double evaluate_sac(const SacActor& actor, int episodes, uint64_t seed) {
@@ -392,4 +395,4 @@ TEST(SacConfig, OutOfRangeValuesNameTheField) {
 }
 
 }  // namespace
-}  // namespace offroad::learning
+}  // namespace offroad::rl

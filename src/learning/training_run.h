@@ -1,0 +1,125 @@
+// The steps every training recipe shares, written once. A TrainingRun is a recipe's run with its
+// preamble done - the options checked against the method, the frozen teacher loaded (methods that
+// learn from it) and its observation config taken, the run folder prepared, the training routes
+// built, the env threads started - and it gives the recipe the rest: the envs, the teacher buffer,
+// the logged training loop, policy.ckpt and run.json. The recipes themselves (one
+// train_<recipe>.cc each) are declared at the end; training_pipeline.cc's table lists them.
+#pragma once
+
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/thread_pool.h"
+#include "learning/driving_env.h"
+#include "learning/policy_checkpoint.h"
+#include "learning/training_options.h"
+#include "rl/policy.h"
+#include "rl/teacher_buffer.h"
+#include "rl/training_log.h"
+#include "rl/vec_env.h"
+
+namespace offroad::learning {
+
+struct TrainingMethod;
+
+class TrainingRun {
+ public:
+  /// The preamble: --teacher-base checked and applied (teacher only), the teacher loaded and its
+  /// observation config taken (methods that learn from it; InputError naming the file if unusable),
+  /// the --student-* options applied (apply_student_base), the run folder prepared, the routes
+  /// built; then one progress line names the run. Nothing is written before every option is checked.
+  TrainingRun(const TrainOptions& options, const TrainingMethod& method, std::ostream* progress);
+
+  const TrainOptions& options() const { return options_; }
+  const TrainingMethod& method() const { return method_; }
+  const std::string& name() const;
+  /// The profile, final once the recipe has set what is its own (e.g. the teacher's residual form).
+  TrainProfile& profile() { return profile_; }
+  const std::filesystem::path& out() const { return out_; }
+  /// The learner's seed: derive_seed(--seed, {"train", method}).
+  uint64_t seed() const { return seed_; }
+  /// derive_seed(seed(), {purpose}): the streams a recipe draws ("network", "teacher-buffer", ...).
+  uint64_t seed_for(const char* purpose) const;
+
+  /// Methods that learn from the teacher: its actor-critic (null otherwise).
+  const rl::ActorCritic* teacher() const;
+
+  /// profile().num_envs driving envs on the run's routes and threads, with the profile's env
+  /// config observing `observation` (and the privileged part for a teacher with
+  /// `privileged_teacher`).
+  std::unique_ptr<rl::ThreadedVecEnv> envs(DrivingObservationKind observation, bool privileged_teacher);
+
+  /// The teacher buffer every teacher-guided method starts from: the frozen teacher drives on its
+  /// privileged inputs for `steps_per_env` steps per env while the student observations are
+  /// recorded (seed_for("teacher-buffer")); one progress line ("teacher buffer: N steps in S s
+  /// ..."). Counted as the result's teacher_buffer_steps.
+  rl::TeacherData fill_teacher_buffer(int steps_per_env, double gamma, double lambda);
+
+  /// `total` iterations of `iterate`, each appended to training.csv and reported with
+  /// `line(stats, i)`; after every profile().checkpoint_every-th iteration and the last, `save()`
+  /// and the learning curve (`title`, plotted against `axis`). Returns the last iteration's stats.
+  rl::IterationStats loop(long long total, const std::function<rl::IterationStats()>& iterate,
+                          const std::function<std::string(const rl::IterationStats&, long long i)>& line,
+                          const std::function<void()>& save, const std::string& title,
+                          rl::CurveAxis axis = rl::CurveAxis::env_steps);
+  /// loop() for a learner that acts as it learns (PPO, SAC): rl::progress_line over its
+  /// `total_steps` env steps, the curve "<method> (seed S)" against env steps.
+  rl::IterationStats loop(long long total, long long total_steps, const std::function<rl::IterationStats()>& iterate,
+                          const std::function<void()>& save);
+
+  /// Writes `policy` as the run's policy.ckpt (atomically): the method, the seed, `steps` and
+  /// `extra` (with the profile's name) as metadata, and `training_state` - modules that do not act
+  /// but continue the training (SAC's critics) - beside it.
+  void save_policy(const rl::Policy& policy, PolicyRole role, long long steps, nlohmann::json extra,
+                   const std::vector<std::pair<std::string, const nn::Module*>>& training_state = {}) const;
+
+  /// What run.json will hold beside the fields finish() writes; a recipe adds its own.
+  nlohmann::json& record() { return record_; }
+  /// Completes `result` (checkpoint, teacher buffer steps, seconds) and the record (the method,
+  /// seed, final profile, teacher checkpoint, env and teacher-buffer steps, wall time, final return
+  /// and success rate), writes run.json and says what was written.
+  TrainResult finish(TrainResult result);
+
+  void say(const std::string& line) const;
+
+ private:
+  const TrainOptions& options_;
+  const TrainingMethod& method_;
+  std::ostream* progress_;
+  std::chrono::steady_clock::time_point start_;
+  TrainProfile profile_;
+  std::filesystem::path out_;
+  uint64_t seed_ = 0;
+  std::optional<DrivingPolicy> teacher_;
+  std::filesystem::path teacher_file_;
+  std::shared_ptr<const std::vector<DrivingRoute>> routes_;
+  std::unique_ptr<ThreadPool> pool_;
+  long long teacher_buffer_steps_ = 0;
+  nlohmann::json record_ = nlohmann::json::object();
+};
+
+// ---- the recipes --------------------------------------------------------------------------------
+// Each trains its method on a TrainingRun and returns run.finish(...). A new learned method is a
+// train_<method>.cc defining its recipe, its declaration here and its row in training_pipeline.cc.
+
+// train_ppo.cc: PPO on one observation, alone or with the teacher buffer's terms
+TrainResult train_teacher(TrainingRun& run);   ///< PPO on the privileged observation
+TrainResult train_ppo(TrainingRun& run);       ///< PPO on the student observation
+TrainResult train_tadpo(TrainingRun& run);     ///< PPO + TAD minibatches on the teacher buffer
+TrainResult train_ppo_bc(TrainingRun& run);    ///< PPO + a BC term on the teacher buffer
+// train_imitation.cc: learning from the teacher's labels without PPO
+TrainResult train_bc(TrainingRun& run);
+TrainResult train_dagger(TrainingRun& run);
+TrainResult train_iql(TrainingRun& run);
+// train_sac.cc
+TrainResult train_sac(TrainingRun& run);
+TrainResult train_sac_teacher(TrainingRun& run);  ///< SAC with the teacher's frozen transitions
+
+}  // namespace offroad::learning
