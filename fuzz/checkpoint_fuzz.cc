@@ -13,6 +13,7 @@
 
 #include "core/json_reader.h"
 #include "rl/actor_critic.h"
+#include "rl/sac.h"
 #include "learning/driving_observation.h"
 #include "nn/checkpoint.h"
 #include "nn/layers.h"
@@ -66,8 +67,13 @@ void use(const nn::CheckpointReader& reader) {
       if (extra.has("observation")) learning::validate(learning::driving_observation_config_from_json(extra["observation"]));
     } catch (const InputError&) {
     }
+    // the network config of either policy kind (rl::policy_from_checkpoint picks one by the module)
     try {
       if (extra.has("network")) rl::actor_critic_config_from_json(extra["network"]);
+    } catch (const InputError&) {
+    }
+    try {
+      if (extra.has("network")) rl::sac_network_config_from_json(extra["network"]);
     } catch (const InputError&) {
     }
   }

@@ -5,8 +5,9 @@
 //   tadpo    the frozen teacher fills the teacher buffer once (student observations recorded), then
 //            PPO + TAD minibatches on the student observation (docs/method.md, "The TADPO objective")
 //   ppo+bc   PPO on the student observation plus a BC term on the teacher buffer
-#include "learning/training_run.h"
+#include <algorithm>
 
+#include "learning/training_run.h"
 #include "rl/trainer.h"
 
 namespace offroad::learning {

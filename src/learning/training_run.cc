@@ -1,5 +1,6 @@
 #include "learning/training_run.h"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "core/paths.h"
