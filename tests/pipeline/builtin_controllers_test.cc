@@ -9,7 +9,7 @@
 #include <string>
 
 #include "learning/learned_controllers.h"
-#include "learning/sac_controller.h"
+#include "learning/training_pipeline.h"
 #include "offroad/registry.h"
 #include "planning/cem.h"
 #include "planning/mppi.h"
@@ -73,10 +73,12 @@ TEST(BuiltinControllers, EachPlannerIsRegisteredOnceWithItsPlannerAndBudget) {
 
 TEST(BuiltinControllers, TheLearnedControllersAndTheTeacherPriorAreThere) {
   const ControllerRegistry& registry = default_registry();
-  for (const char* name : {"teacher", "tadpo", "ppo", "ppo+bc", "bc", "dagger", "iql"})
-    EXPECT_NE(dynamic_cast<const learning::LearnedController*>(registry.create(name).get()), nullptr) << name;
-  for (const char* name : {"sac", "sac+teacher"})
-    EXPECT_NE(dynamic_cast<const learning::SacController*>(registry.create(name).get()), nullptr) << name;
+  // one learned controller per training method, under the method's name and with its description
+  for (const learning::TrainingMethod& method : learning::training_method_table()) {
+    EXPECT_NE(dynamic_cast<const learning::LearnedController*>(registry.create(method.name).get()), nullptr)
+        << method.name;
+    EXPECT_EQ(registry.factory(method.name).description, method.controller_description) << method.name;
+  }
   // rlmppi's `prior: teacher` is registered with the list
   const auto priors = rollout_prior_names();
   EXPECT_NE(std::find(priors.begin(), priors.end(), "teacher"), priors.end());
