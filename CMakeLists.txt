@@ -52,7 +52,7 @@ set(OFFROAD_INSTALL_DATA_DIR "${CMAKE_INSTALL_PREFIX}/share/offroad")
 # functions with the same statics.
 # The order is also the layering: an area includes and links only areas before it, those it
 # declares in its offroad_area(DEPENDS ...) (cmake/OffroadLayers.cmake; the test layer_order).
-set(OFFROAD_AREAS core terrain scenario sim render control planning nn rl learning harness)
+set(OFFROAD_AREAS core terrain scenario sim render episode control planning nn rl learning harness)
 include(cmake/OffroadLayers.cmake)
 foreach(area IN LISTS OFFROAD_AREAS)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/src/${area}/CMakeLists.txt")

@@ -16,7 +16,7 @@ namespace {
 class PurePursuit : public offroad::Controller {
  public:
   PurePursuit() {
-    parameters_.number("waypoint_spacing", 20.0, 2.0, 200.0, "metres between the sparse waypoints")
+    mutable_parameters().number("waypoint_spacing", 20.0, 2.0, 200.0, "metres between the sparse waypoints")
         .number("lookahead_min", 5.0, 1.0, 50.0, "shortest look-ahead distance, metres")
         .number("lookahead_time", 0.8, 0.0, 5.0, "look-ahead distance per m/s of speed, seconds")
         .number("cruise_speed", 6.0, 0.5, 15.0, "target speed on straight ground, m/s")
@@ -31,7 +31,7 @@ class PurePursuit : public offroad::Controller {
   void reset(const offroad::EpisodeContext& context) override {
     vehicle_ = context.vehicle;
     const offroad::Polyline reference(context.route->reference_path);
-    const double spacing = parameters_.get_number("waypoint_spacing");
+    const double spacing = parameters().get_number("waypoint_spacing");
     const int count = static_cast<int>(std::ceil(reference.length() / spacing)) + 1;
     std::vector<offroad::Vec2> waypoints = reference.resample(0.0, spacing, count);
     waypoints.push_back(context.route->goal);
@@ -39,28 +39,30 @@ class PurePursuit : public offroad::Controller {
     progress_ = 0.0;
   }
 
-  offroad::Action act(const offroad::Observation& observation) override {
+  // drawn into `offroad render` videos: the waypoints and the point being pursued
+  offroad::PlanView plan_view() const override { return {path_.points(), {target_}}; }
+
+ protected:
+  offroad::Action decide(const offroad::Observation& observation) override {
     const offroad::VehicleState& s = observation.state;
     // progress only moves forward, and only within reach, so a looping route cannot skip ahead
     progress_ = path_.project(s.pose.position(), progress_, progress_ + 20.0);
-    const double lookahead = std::max(parameters_.get_number("lookahead_min"),
-                                      parameters_.get_number("lookahead_time") * std::abs(s.speed));
+    const double lookahead = std::max(parameters().get_number("lookahead_min"),
+                                      parameters().get_number("lookahead_time") * std::abs(s.speed));
     target_ = path_.point_at(progress_ + lookahead);
     const offroad::Vec2 local = s.pose.to_local(target_);
     const double distance2 = std::max(local.dot(local), 1e-6);
     const double curvature = 2.0 * local.y / distance2;  // the arc through the vehicle and the target
     const double steer_angle = std::atan(vehicle_.wheelbase * curvature);
 
-    const double corner_speed = std::sqrt(parameters_.get_number("lateral_accel") / std::max(std::abs(curvature), 1e-3));
-    const double target_speed = std::min(parameters_.get_number("cruise_speed"), corner_speed);
+    const double corner_speed = std::sqrt(parameters().get_number("lateral_accel") / std::max(std::abs(curvature), 1e-3));
+    const double target_speed = std::min(parameters().get_number("cruise_speed"), corner_speed);
     offroad::Action action;
-    action.steer = std::clamp(steer_angle / vehicle_.max_steer_angle, -1.0, 1.0);
-    action.throttle = std::clamp(parameters_.get_number("speed_gain") * (target_speed - s.speed), -1.0, 1.0);
+    // act() clamps what decide() returns to [-1, 1]
+    action.steer = steer_angle / vehicle_.max_steer_angle;
+    action.throttle = parameters().get_number("speed_gain") * (target_speed - s.speed);
     return action;
   }
-
-  // drawn into `offroad render` videos: the waypoints and the point being pursued
-  offroad::PlanView plan_view() const override { return {path_.points(), {target_}}; }
 
  private:
   offroad::VehicleInfo vehicle_;

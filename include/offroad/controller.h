@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -41,8 +42,23 @@ struct PlanView {
   std::vector<Vec2> predicted_path;   ///< world frame
 };
 
+/// Thrown by Controller::act when the controller's decide() returned a NaN or infinite component.
+/// The episode ends as controller_error with what() as its detail; the run goes on.
+struct NonFiniteAction : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// `action` with each component clamped to [-1, 1], the range World::step accepts. The one
+/// definition of the action range: Controller::act applies it to every controller's decision, and
+/// the training env to a policy's raw output. A non-finite component is left as it is (the caller
+/// decides whether that is an error).
+Action clamp_action(const Action& action);
+
 /// A driving controller. The harness creates one per episode thread, calls reset() at the start of
 /// each episode and act() once per control step; act() is timed as the time per decision.
+///
+/// A controller implements decide(); the harness calls act(), which holds the action contract in
+/// one place for built-in and plugin controllers alike, so no caller re-checks or re-clamps.
 class Controller {
  public:
   virtual ~Controller() = default;
@@ -56,16 +72,25 @@ class Controller {
   /// resets one controller before the first episode and stops the run with that message (exit 2).
   /// Any other exception is a fault of the episode, recorded as its controller_error.
   virtual void reset(const EpisodeContext& context) = 0;
-  /// Chooses the next action. Must return finite values in [-1, 1] (the harness checks).
-  virtual Action act(const Observation& observation) = 0;
+  /// The next action: decide()'s, each component clamped to [-1, 1] (clamp_action), which is what
+  /// the World applies and the episode records. Throws NonFiniteAction when decide() returned a NaN
+  /// or infinite component; exceptions from decide() pass through unchanged.
+  Action act(const Observation& observation);
   /// The controller's current plan, if it has one.
   virtual PlanView plan_view() const { return {}; }
 
   /// The declared parameters with their current values.
   const Parameters& parameters() const { return parameters_; }
+  /// For declaring parameters (in the constructor) and configuring them (the registry applies a
+  /// run's --config between construction and reset()).
   Parameters& mutable_parameters() { return parameters_; }
 
  protected:
+  /// Chooses the next action. Components outside [-1, 1] are clamped by act(); a non-finite one
+  /// ends the episode as controller_error.
+  virtual Action decide(const Observation& observation) = 0;
+
+ private:
   Parameters parameters_;
 };
 

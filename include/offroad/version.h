@@ -10,9 +10,10 @@
 #define OFFROAD_VERSION_PATCH 0
 #define OFFROAD_VERSION_STRING "0.1.0"
 
-// Bumped whenever a public type's layout or a virtual interface changes.
-#define OFFROAD_ABI_VERSION 1
-#define OFFROAD_ABI_TAG "offroad-abi-1-gcc" OFFROAD_ABI_STRINGIFY(__GNUC__)
+// Bumped whenever a public type's layout or a virtual interface changes: a plugin built against
+// another Controller vtable would call the wrong function through it.
+#define OFFROAD_ABI_VERSION 2
+#define OFFROAD_ABI_TAG "offroad-abi-" OFFROAD_ABI_STRINGIFY(OFFROAD_ABI_VERSION) "-gcc" OFFROAD_ABI_STRINGIFY(__GNUC__)
 #define OFFROAD_ABI_STRINGIFY_(x) #x
 #define OFFROAD_ABI_STRINGIFY(x) OFFROAD_ABI_STRINGIFY_(x)
 

@@ -2,10 +2,10 @@
 
 namespace offroad {
 
-PathTrackingController::PathTrackingController(Mode mode) : mode_(mode) { PidTracker::declare(parameters_); }
+PathTrackingController::PathTrackingController(Mode mode) : mode_(mode) { PidTracker::declare(mutable_parameters()); }
 
 void PathTrackingController::reset(const EpisodeContext& context) {
-  tracker_.configure(parameters_);
+  tracker_.configure(parameters());
   tracker_.reset(context.vehicle, context.control_dt);
   const Route& route = *context.route;
   if (mode_ == Mode::reference_path) {
@@ -19,7 +19,7 @@ void PathTrackingController::reset(const EpisodeContext& context) {
   }
 }
 
-Action PathTrackingController::act(const Observation& observation) { return tracker_.track(observation.state); }
+Action PathTrackingController::decide(const Observation& observation) { return tracker_.track(observation.state); }
 
 PlanView PathTrackingController::plan_view() const {
   PlanView view;

@@ -16,8 +16,10 @@ class PathTrackingController : public Controller {
   std::string name() const override { return mode_ == Mode::reference_path ? "pid" : "straight"; }
   ObservationSpec observation_spec() const override { return {}; }
   void reset(const EpisodeContext& context) override;
-  Action act(const Observation& observation) override;
   PlanView plan_view() const override;
+
+ protected:
+  Action decide(const Observation& observation) override;
 
  private:
   Mode mode_;

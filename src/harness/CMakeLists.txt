@@ -1,4 +1,4 @@
-offroad_area(harness DEPENDS core terrain scenario sim render control planning learning)
+offroad_area(harness DEPENDS core terrain scenario sim render episode control planning learning)
 target_link_libraries(offroad_harness PUBLIC opencv_core opencv_imgproc opencv_imgcodecs)
 # MPI is optional: with it, `mpirun -n N offroad eval|table` splits a run across ranks (mpi_shard.cc)
 if(MPI_CXX_FOUND)

@@ -60,12 +60,10 @@ DecisionWatchdog::DecisionWatchdog(std::shared_ptr<Controller> controller, std::
       const double cpu0 = thread_cpu_seconds();
       try {
         d.action = s->controller->act(observation);
-      } catch (const std::exception& e) {
-        d.status = Status::failed;
-        d.error = e.what();
       } catch (...) {
+        // rethrown on the episode's thread, which records every fault of act() one way
         d.status = Status::failed;
-        d.error = "unknown exception (not derived from std::exception)";
+        d.error = std::current_exception();
       }
       d.cpu_seconds = thread_cpu_seconds() - cpu0;
       lock.lock();

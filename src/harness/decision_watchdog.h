@@ -11,6 +11,7 @@
 #pragma once
 
 #include <atomic>
+#include <exception>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -45,14 +46,14 @@ class DecisionWatchdog {
 
   enum class Status {
     done,        ///< act() returned: `action` is set
-    failed,      ///< act() threw: `error` names what
+    failed,      ///< act() threw: `error` holds the exception
     timed_out,   ///< no return within the limit: the helper is abandoned, this watchdog is spent
     abandoned,   ///< `abandon` became true while waiting: likewise spent
   };
   struct Decision {
     Status status = Status::done;
     Action action;
-    std::string error;
+    std::exception_ptr error;
     double cpu_seconds = 0.0;   ///< CPU time of the helper thread inside act()
   };
 

@@ -7,13 +7,14 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 
 #include "core/json_reader.h"
 #include "core/random.h"
+#include "episode/episode_core.h"
 #include "offroad/error.h"
-#include "render/renderer.h"
 
 namespace offroad {
 
@@ -28,11 +29,40 @@ double thread_cpu_seconds() {
 }
 }  // namespace
 
+const std::vector<RecordField>& record_fields() {
+  using R = EpisodeRecord;
+  constexpr double kCount = 1 << 30, kNone = std::numeric_limits<double>::infinity();
+  static const std::vector<RecordField> fields = {
+      {"suite", &R::suite},
+      {"category", &R::category},
+      {"route", &R::route},
+      {"route_index", &R::route_index, 0, kCount},
+      {"controller", &R::controller},
+      {"seed", &R::seed},
+      {"outcome", &R::outcome},
+      {"detail", &R::detail, 0, 0, false, true},
+      {"completion", &R::completion, 0.0, 1.0},
+      {"route_length_m", &R::route_length_m, 0.0, kNone},
+      {"distance_m", &R::distance_m, 0.0, kNone},
+      {"duration_s", &R::duration_s, 0.0, kNone},
+      {"mean_speed", &R::mean_speed, 0.0, kNone},
+      {"decisions", &R::decisions, 0, kCount},
+      {"time_per_decision_ms", &R::time_per_decision_ms, 0.0, kNone, true},
+      {"wall_per_decision_ms", &R::wall_per_decision_ms, 0.0, kNone, true, true},
+      {"wall_time_s", &R::wall_time_s, 0.0, kNone, true},
+      {"collisions", &R::collisions, 0, kCount},
+      {"max_abs_roll_deg", &R::max_abs_roll_deg, 0.0, 360.0},
+      {"max_abs_pitch_deg", &R::max_abs_pitch_deg, 0.0, 360.0},
+      // bounded far beyond any map (2 km at most), so that to_json's rounding cannot overflow
+      {"trajectory", &R::trajectory, -1e7, 1e7, false, true},
+  };
+  return fields;
+}
+
 nlohmann::json EpisodeRecord::deterministic_json() const {
   nlohmann::json j = to_json(*this);
-  j.erase("time_per_decision_ms");
-  j.erase("wall_per_decision_ms");
-  j.erase("wall_time_s");
+  for (const RecordField& field : record_fields())
+    if (field.timing) j.erase(field.key);
   return j;
 }
 
@@ -41,87 +71,55 @@ double episode_completion(Outcome outcome, double max_progress, double route_len
   return std::clamp(max_progress / std::max(route_length, 1e-9), 0.0, 1.0);
 }
 
+namespace {
+// A field's value in JSON, and back (through `value`, which names the file and field on error).
+nlohmann::json field_json(const std::string& v) { return v; }
+nlohmann::json field_json(int v) { return v; }
+nlohmann::json field_json(uint64_t v) { return v; }
+nlohmann::json field_json(double v) { return v; }
+nlohmann::json field_json(Outcome v) { return outcome_name(v); }
+nlohmann::json field_json(const std::vector<Vec2>& trajectory) {
+  // centimetres are plenty for a route map and keep episodes.jsonl small
+  nlohmann::json j = nlohmann::json::array();
+  for (const auto& p : trajectory) j.push_back({std::round(p.x * 100) / 100, std::round(p.y * 100) / 100});
+  return j;
+}
+
+void read_field(const JsonField& value, const RecordField&, std::string& out) { out = value.string(); }
+void read_field(const JsonField& value, const RecordField& field, int& out) {
+  out = static_cast<int>(value.integer(static_cast<long long>(field.min), static_cast<long long>(field.max)));
+}
+void read_field(const JsonField& value, const RecordField&, uint64_t& out) { out = value.unsigned_integer(); }
+void read_field(const JsonField& value, const RecordField& field, double& out) { out = value.number(field.min, field.max); }
+void read_field(const JsonField& value, const RecordField&, Outcome& out) {
+  const std::string name = value.string();
+  const auto parsed = outcome_from_name(name);
+  if (!parsed || *parsed == Outcome::none) value.fail("unknown outcome \"" + name + "\"");
+  out = *parsed;
+}
+void read_field(const JsonField& value, const RecordField& field, std::vector<Vec2>& out) {
+  for (size_t i = 0; i < value.size(); ++i) {
+    const JsonField p = value.at(i);
+    out.push_back({p.at(0).number(field.min, field.max), p.at(1).number(field.min, field.max)});
+  }
+}
+}  // namespace
+
 nlohmann::json to_json(const EpisodeRecord& r) {
-  nlohmann::json trajectory = nlohmann::json::array();
-  for (const auto& p : r.trajectory) trajectory.push_back({std::round(p.x * 100) / 100, std::round(p.y * 100) / 100});
-  return {{"suite", r.suite},
-          {"category", r.category},
-          {"route", r.route},
-          {"route_index", r.route_index},
-          {"controller", r.controller},
-          {"seed", r.seed},
-          {"outcome", outcome_name(r.outcome)},
-          {"detail", r.detail},
-          {"completion", r.completion},
-          {"route_length_m", r.route_length_m},
-          {"distance_m", r.distance_m},
-          {"duration_s", r.duration_s},
-          {"mean_speed", r.mean_speed},
-          {"decisions", r.decisions},
-          {"time_per_decision_ms", r.time_per_decision_ms},
-          {"wall_per_decision_ms", r.wall_per_decision_ms},
-          {"wall_time_s", r.wall_time_s},
-          {"collisions", r.collisions},
-          {"max_abs_roll_deg", r.max_abs_roll_deg},
-          {"max_abs_pitch_deg", r.max_abs_pitch_deg},
-          {"trajectory", trajectory}};
+  nlohmann::json j = nlohmann::json::object();
+  for (const RecordField& field : record_fields())
+    std::visit([&](auto member) { j[field.key] = field_json(r.*member); }, field.member);
+  return j;
 }
 
 EpisodeRecord record_from_json(const nlohmann::json& j, const std::string& where) {
   JsonField f(j, where, "");
   EpisodeRecord r;
-  r.suite = f["suite"].string();
-  r.category = f["category"].string();
-  r.route = f["route"].string();
-  r.route_index = static_cast<int>(f["route_index"].integer(0, 1 << 30));
-  r.controller = f["controller"].string();
-  r.seed = f["seed"].unsigned_integer();
-  const std::string outcome = f["outcome"].string();
-  const auto parsed = outcome_from_name(outcome);
-  if (!parsed || *parsed == Outcome::none) f["outcome"].fail("unknown outcome \"" + outcome + "\"");
-  r.outcome = *parsed;
-  r.detail = f.string_or("detail", "");
-  r.completion = f["completion"].number(0.0, 1.0);
-  r.route_length_m = f["route_length_m"].number(0.0);
-  r.distance_m = f["distance_m"].number(0.0);
-  r.duration_s = f["duration_s"].number(0.0);
-  r.mean_speed = f["mean_speed"].number(0.0);
-  r.decisions = static_cast<int>(f["decisions"].integer(0, 1 << 30));
-  r.time_per_decision_ms = f["time_per_decision_ms"].number(0.0);
-  r.wall_per_decision_ms = f.find("wall_per_decision_ms") ? f["wall_per_decision_ms"].number(0.0) : 0.0;
-  r.wall_time_s = f["wall_time_s"].number(0.0);
-  r.collisions = static_cast<int>(f["collisions"].integer(0, 1 << 30));
-  r.max_abs_roll_deg = f["max_abs_roll_deg"].number(0.0, 360.0);
-  r.max_abs_pitch_deg = f["max_abs_pitch_deg"].number(0.0, 360.0);
-  if (auto t = f.find("trajectory")) {
-    for (size_t i = 0; i < t->size(); ++i) {
-      const JsonField p = t->at(i);
-      // bounded far beyond any map (2 km at most), so that to_json's rounding cannot overflow
-      r.trajectory.push_back({p.at(0).number(-1e7, 1e7), p.at(1).number(-1e7, 1e7)});
-    }
+  for (const RecordField& field : record_fields()) {
+    const std::optional<JsonField> value = field.optional ? f.find(field.key) : std::optional<JsonField>(f[field.key]);
+    if (value) std::visit([&](auto member) { read_field(*value, field, r.*member); }, field.member);
   }
   return r;
-}
-
-struct ObservationBuilder::Impl {
-  std::unique_ptr<Renderer> renderer;
-  const mjModel* bound_model = nullptr;
-};
-
-ObservationBuilder::ObservationBuilder(ObservationSpec spec) : spec_(spec), impl_(std::make_unique<Impl>()) {}
-ObservationBuilder::~ObservationBuilder() = default;
-
-Observation ObservationBuilder::build(World& world) {
-  Observation obs = world.observe(spec_);
-  if (spec_.depth || spec_.rgb) {
-    if (!impl_->renderer || impl_->bound_model != world.model()) {
-      impl_->renderer = std::make_unique<Renderer>(world.model(), spec_.camera_width, spec_.camera_height);
-      impl_->bound_model = world.model();
-    }
-    if (spec_.depth) obs.depth = impl_->renderer->depth(world.data(), spec_.camera_width, spec_.camera_height);
-    if (spec_.rgb) obs.rgb = impl_->renderer->rgb(world.data(), spec_.camera_width, spec_.camera_height);
-  }
-  return obs;
 }
 
 EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> terrain,
@@ -131,8 +129,9 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
   Controller& controller = *controller_ptr;
   using Clock = std::chrono::steady_clock;
   const auto wall_start = Clock::now();
-  World world(route, terrain, options.world);
-  world.reset(seed);
+  EpisodeCore core;
+  core.start(std::make_unique<World>(route, terrain, options.world), seed);
+  const World& world = core.world();
 
   EpisodeRecord record;
   record.route = route.id;
@@ -148,12 +147,9 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
     std::shared_ptr<const Terrain> terrain;
   };
   const auto context_data = std::make_shared<const ContextData>(ContextData{world.route(), world.terrain_ptr()});
-  EpisodeContext context;
+  EpisodeContext context = core.context(derive_seed(seed, {hash_name(route.id.c_str()), hash_name("controller")}));
   context.route = &context_data->route;
   context.terrain = context_data->terrain.get();
-  context.vehicle = world.vehicle_info();
-  context.control_dt = options.world.control_dt;
-  context.seed = derive_seed(seed, {hash_name(route.id.c_str()), hash_name("controller")});
 
   double decision_seconds = 0.0, decision_cpu_seconds = 0.0;
   Outcome outcome = Outcome::none;
@@ -163,6 +159,10 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
   auto contained = [&](const char* call, const auto& body) {
     try {
       body();
+    } catch (const NonFiniteAction& e) {
+      // the action contract's own fault (Controller::act), named as such rather than by the call
+      outcome = Outcome::controller_error;
+      detail = e.what();
     } catch (const std::exception& e) {
       outcome = Outcome::controller_error;
       detail = std::string(call) + ": " + e.what();
@@ -175,7 +175,6 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
   ObservationSpec spec;
   if (outcome == Outcome::none) contained("observation_spec", [&] { spec = controller.observation_spec(); });
 
-  ObservationBuilder builder(spec);
   // With a decision limit, act() runs on the watchdog's helper thread (CPU time measured there), so
   // a call that never returns ends the episode at the limit; without one, on this thread.
   std::optional<DecisionWatchdog> watchdog;
@@ -188,7 +187,7 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
       record.trajectory.push_back(state.pose.position());
       next_trace_time += 1.0;
     }
-    const Observation observation = builder.build(world);
+    const Observation observation = core.observe(spec);
     Action action;
     const auto t0 = Clock::now();
     if (watchdog) {
@@ -197,8 +196,7 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
       using Status = DecisionWatchdog::Status;
       if (d.status == Status::abandoned) throw EpisodeAbandoned();
       if (d.status == Status::failed) {
-        outcome = Outcome::controller_error;
-        detail = "act: " + d.error;
+        contained("act", [&] { std::rethrow_exception(d.error); });
       } else if (d.status == Status::timed_out) {
         outcome = Outcome::controller_timeout;
         char limit[32];
@@ -216,18 +214,12 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
     decision_seconds += seconds;
     ++record.decisions;
     if (outcome != Outcome::none) break;
-    if (!std::isfinite(action.steer) || !std::isfinite(action.throttle)) {
-      outcome = Outcome::controller_error;
-      detail = "non-finite action (steer " + std::to_string(action.steer) + ", throttle " +
-               std::to_string(action.throttle) + ")";
-      break;
-    }
     if (options.decision_time_limit_s > 0 && seconds > options.decision_time_limit_s) {
       outcome = Outcome::controller_timeout;
       detail = "decision took " + std::to_string(seconds) + " s (limit " + std::to_string(options.decision_time_limit_s) + " s)";
       break;
     }
-    const StepResult step = world.step(action);
+    const StepResult step = core.step(action);
     if (observer) observer(world, observation, action, controller);
     if (step.outcome != Outcome::none) {
       outcome = step.outcome;

@@ -6,6 +6,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -46,6 +47,22 @@ struct EpisodeRecord {
   nlohmann::json deterministic_json() const;
 };
 
+/// One field of EpisodeRecord as a line of episodes.jsonl holds it, declared once: to_json,
+/// record_from_json and deterministic_json all follow record_fields(), so a new field is one row
+/// there (and its line in docs/metrics.md).
+struct RecordField {
+  using Member = std::variant<std::string EpisodeRecord::*, int EpisodeRecord::*, uint64_t EpisodeRecord::*,
+                              double EpisodeRecord::*, Outcome EpisodeRecord::*, std::vector<Vec2> EpisodeRecord::*>;
+  const char* key;
+  Member member;
+  double min = 0.0, max = 0.0;  ///< the accepted range of a number or an integer
+  bool timing = false;          ///< varies from run to run: left out of deterministic_json
+  /// May be absent (records of older runs have no wall_per_decision_ms): read as the default.
+  bool optional = false;
+};
+/// Every field of an episode record, in the order records are read (the first bad one is named).
+const std::vector<RecordField>& record_fields();
+
 /// EpisodeRecord::completion of an episode that reached `max_progress` metres along a route of
 /// `route_length` metres and ended with `outcome` (none while it runs): 1.0 on success.
 double episode_completion(Outcome outcome, double max_progress, double route_length);
@@ -81,18 +98,5 @@ using StepObserver = std::function<void(const World& world, const Observation& o
 EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> terrain,
                           std::shared_ptr<Controller> controller, uint64_t seed, const EpisodeOptions& options = {},
                           const StepObserver& observer = {});
-
-/// Builds the observation a controller asked for: the world's part plus camera images.
-class ObservationBuilder {
- public:
-  explicit ObservationBuilder(ObservationSpec spec);
-  ~ObservationBuilder();
-  Observation build(World& world);
-
- private:
-  struct Impl;
-  ObservationSpec spec_;
-  std::unique_ptr<Impl> impl_;
-};
 
 }  // namespace offroad

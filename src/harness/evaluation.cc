@@ -473,14 +473,15 @@ std::string format_metrics_table(const std::vector<std::pair<std::string, Metric
   };
   size_t name_width = 10;
   for (const auto& [name, m] : rows) name_width = std::max(name_width, name.size());
-  os << std::left << std::setw(static_cast<int>(name_width)) << "row" << "  " << std::setw(20) << "success_rate"
-     << "  " << std::setw(20) << "completion" << "  " << std::setw(22) << "mean_speed (m/s)" << "  "
-     << "time_per_decision_ms" << "  episodes\n";
+  const auto& specs = metric_specs();
+  os << std::left << std::setw(static_cast<int>(name_width)) << "row";
+  for (const MetricSpec& spec : specs) os << "  " << std::setw(spec.text_width) << spec.text_header;
+  os << "  episodes\n";
   for (const auto& [name, m] : rows) {
-    os << std::left << std::setw(static_cast<int>(name_width)) << name << "  " << std::setw(20)
-       << cell(m.success_rate, 2) << "  " << std::setw(20) << cell(m.completion, 2) << "  " << std::setw(22)
-       << cell(m.mean_speed, 2) << "  " << std::setw(20) << cell(m.time_per_decision_ms, 3) << "  " << m.episodes
-       << "\n";
+    os << std::left << std::setw(static_cast<int>(name_width)) << name;
+    for (size_t i = 0; i < specs.size(); ++i)
+      os << "  " << std::setw(specs[i].text_width) << cell(m.estimates.at(i), specs[i].text_precision);
+    os << "  " << m.episodes << "\n";
   }
   return os.str();
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace offroad {
 
@@ -58,22 +59,53 @@ Estimate mean_estimate(const std::vector<double>& values, double lower, double u
   return e;
 }
 
+const std::vector<MetricSpec>& metric_specs() {
+  using Kind = MetricSpec::Kind;
+  using Column = MetricSpec::Column;
+  constexpr double kNoBound = 1e300;
+  static const std::vector<MetricSpec> specs = {
+      {"success_rate", "sr", "sr", "sr", "success_rate", 20, 2, 2, Kind::proportion, Column::per_suite, 0.0, 1.0,
+       [](const EpisodeRecord& r) { return r.outcome == Outcome::success ? 1.0 : 0.0; }, nullptr},
+      {"completion", "cp", "cp", "cp", "completion", 20, 2, 2, Kind::mean, Column::per_suite, 0.0, 1.0,
+       [](const EpisodeRecord& r) { return r.completion; }, nullptr},
+      {"mean_speed", "ms", "ms", "ms", "mean_speed (m/s)", 22, 2, 1, Kind::mean, Column::per_suite, 0.0, kNoBound,
+       [](const EpisodeRecord& r) { return r.mean_speed; }, nullptr},
+      // an episode that ended before its first decision (a reset that threw) has no time per decision
+      {"time_per_decision_ms", "ti", "ti (ms)", "ti_ms", "time_per_decision_ms", 20, 3, 3, Kind::mean,
+       Column::row_mean, 0.0, kNoBound, [](const EpisodeRecord& r) { return r.time_per_decision_ms; },
+       [](const EpisodeRecord& r) { return r.decisions > 0; }},
+  };
+  return specs;
+}
+
+namespace {
+size_t metric_index(const std::string& key) {
+  const auto& specs = metric_specs();
+  for (size_t i = 0; i < specs.size(); ++i)
+    if (key == specs[i].key) return i;
+  throw std::logic_error("internal error: no metric \"" + key + "\"");
+}
+}  // namespace
+
+const MetricSpec& metric_spec(const std::string& key) { return metric_specs()[metric_index(key)]; }
+
+const Estimate& Metrics::operator[](const std::string& key) const { return estimates.at(metric_index(key)); }
+
+Estimate compute_metric(const MetricSpec& spec, const std::vector<EpisodeRecord>& records) {
+  std::vector<double> values;
+  for (const auto& r : records)
+    if (!spec.counts || spec.counts(r)) values.push_back(spec.value(r));
+  if (spec.kind == MetricSpec::Kind::mean) return mean_estimate(values, spec.lower, spec.upper);
+  int ones = 0;
+  for (double v : values) ones += v == 1.0;
+  return proportion_estimate(ones, static_cast<int>(values.size()));
+}
+
 Metrics compute_metrics(const std::vector<EpisodeRecord>& records) {
   Metrics m;
   m.episodes = static_cast<int>(records.size());
-  int successes = 0;
-  std::vector<double> completion, speed, tpd;
-  for (const auto& r : records) {
-    m.outcomes[outcome_name(r.outcome)]++;
-    if (r.outcome == Outcome::success) ++successes;
-    completion.push_back(r.completion);
-    speed.push_back(r.mean_speed);
-    if (r.decisions > 0) tpd.push_back(r.time_per_decision_ms);
-  }
-  m.success_rate = proportion_estimate(successes, m.episodes);
-  m.completion = mean_estimate(completion, 0.0, 1.0);
-  m.mean_speed = mean_estimate(speed, 0.0);
-  m.time_per_decision_ms = mean_estimate(tpd, 0.0);
+  for (const auto& r : records) m.outcomes[outcome_name(r.outcome)]++;
+  for (const MetricSpec& spec : metric_specs()) m.estimates.push_back(compute_metric(spec, records));
   return m;
 }
 
@@ -82,12 +114,10 @@ nlohmann::json to_json(const Estimate& e) { return {{"mean", e.mean}, {"low", e.
 nlohmann::json to_json(const Metrics& m) {
   nlohmann::json outcomes = nlohmann::json::object();
   for (const auto& [k, v] : m.outcomes) outcomes[k] = v;
-  return {{"episodes", m.episodes},
-          {"success_rate", to_json(m.success_rate)},
-          {"completion", to_json(m.completion)},
-          {"mean_speed", to_json(m.mean_speed)},
-          {"time_per_decision_ms", to_json(m.time_per_decision_ms)},
-          {"outcomes", outcomes}};
+  nlohmann::json j = {{"episodes", m.episodes}, {"outcomes", outcomes}};
+  const auto& specs = metric_specs();
+  for (size_t i = 0; i < specs.size(); ++i) j[specs[i].key] = to_json(m.estimates.at(i));
+  return j;
 }
 
 }  // namespace offroad

@@ -172,19 +172,16 @@ nlohmann::json category_json(const std::vector<TableRowRun>& runs, const std::ve
     seeds["seed"].push_back(*runs[v].seed);
     each.push_back(compute_metrics(per_run[v]));
   }
-  const auto stats = [&](const char* key, Estimate Metrics::*field) {
+  const auto& specs = metric_specs();
+  for (size_t i = 0; i < specs.size(); ++i) {
     std::vector<double> values;
-    for (const Metrics& m : each) values.push_back((m.*field).mean);
+    for (const Metrics& m : each) values.push_back(m.estimates.at(i).mean);
     double mean = 0, var = 0;
     for (double v : values) mean += v / values.size();
     for (double v : values) var += (v - mean) * (v - mean);
     const double sd = values.size() > 1 ? std::sqrt(var / (values.size() - 1)) : 0.0;
-    seeds[key] = {{"per_seed", values}, {"mean", mean}, {"std", sd}};
-  };
-  stats("success_rate", &Metrics::success_rate);
-  stats("completion", &Metrics::completion);
-  stats("mean_speed", &Metrics::mean_speed);
-  stats("time_per_decision_ms", &Metrics::time_per_decision_ms);
+    seeds[specs[i].key] = {{"per_seed", values}, {"mean", mean}, {"std", sd}};
+  }
   j["seeds"] = seeds;
   return j;
 }
@@ -201,18 +198,33 @@ std::string write_table_files(const nlohmann::json& table, const std::filesystem
      << "- " << repeats << " episode(s) per route; intervals are 95% (Wilson for sr, Student-t otherwise); "
      << "a learned row with several seeds shows the mean ± std across seeds, then the interval over all its "
      << "episodes (routes x seeds); paper numbers (BeamNG) in parentheses: compare shapes, not values.\n\n";
+  // the columns follow metric_specs(): its per-suite metrics for each suite, then the row means
+  std::vector<const MetricSpec*> per_suite, row_mean;
+  for (const MetricSpec& spec : metric_specs())
+    (spec.column == MetricSpec::Column::per_suite ? per_suite : row_mean).push_back(&spec);
   md << "| row | seeds |";
-  for (const auto& s : suites) md << " " << s << " sr | cp | ms |";
-  md << " ti (ms) |\n|---|---|";
-  for (size_t i = 0; i < suites.size(); ++i) md << "---|---|---|";
-  md << "---|\n";
-  csv << "row,controller,category,seeds,episodes,sr,sr_low,sr_high,cp,cp_low,cp_high,ms,ms_low,ms_high,sr_seed_std,"
-         "cp_seed_std,ms_seed_std,ti_ms,paper_sr,paper_cp,paper_ms,error\n";
+  for (const auto& s : suites) {
+    md << " " << s;
+    for (const MetricSpec* spec : per_suite) md << " " << spec->table_header << " |";
+  }
+  for (const MetricSpec* spec : row_mean) md << " " << spec->table_header << " |";
+  md << "\n|---|---|";
+  for (size_t i = 0; i < suites.size() * per_suite.size() + row_mean.size(); ++i) md << "---|";
+  md << "\n";
+  csv << "row,controller,category,seeds,episodes";
+  for (const MetricSpec* spec : per_suite)
+    csv << "," << spec->short_name << "," << spec->short_name << "_low," << spec->short_name << "_high";
+  for (const MetricSpec* spec : per_suite) csv << "," << spec->short_name << "_seed_std";
+  for (const MetricSpec* spec : row_mean) csv << "," << spec->csv_name;
+  for (const MetricSpec* spec : per_suite) csv << ",paper_" << spec->short_name;
+  csv << ",error\n";
+  // the metric fields of a CSV line, between `episodes` and `error`
+  const size_t metric_fields = 5 * per_suite.size() + row_mean.size();
   for (const auto& jr : table["rows"]) {
     const int seed_count = jr.contains("seeds") ? static_cast<int>(jr["seeds"].size()) : 0;
     md << "| " << jr["label"].get<std::string>() << " | " << (seed_count ? std::to_string(seed_count) : "-") << " |";
-    double ti_sum = 0;
-    int ti_n = 0;
+    std::vector<double> row_sums(row_mean.size(), 0.0);
+    int row_n = 0;
     for (const auto& s : suites) {
       const auto& paper = jr["paper"];
       const bool has_paper = paper.is_object() && paper.contains(s);
@@ -220,9 +232,12 @@ std::string write_table_files(const nlohmann::json& table, const std::filesystem
         return has_paper ? " (" + fixed(paper[s][key].get<double>(), precision) + ")" : std::string();
       };
       if (!jr["categories"].contains(s)) {
-        md << " - | - | - |";
+        for (size_t i = 0; i < per_suite.size(); ++i) md << " - |";
         csv << jr["name"].get<std::string>() << "," << jr["controller"].get<std::string>() << "," << s << ","
-            << seed_count << ",0,,,,,,,,,,,,,,,,\"" << jr.value("error", std::string()) << "\"\n";
+            // one comma short of the header (the error lands under paper_ms), as in the table.csv
+            // files already written
+            << seed_count << ",0" << std::string(metric_fields, ',') << "\"" << jr.value("error", std::string())
+            << "\"\n";
         continue;
       }
       const auto& m = jr["categories"][s];
@@ -233,24 +248,28 @@ std::string write_table_files(const nlohmann::json& table, const std::filesystem
                (several ? " ± " + fixed(m["seeds"][key]["std"].get<double>(), precision) : std::string()) + " [" +
                fixed(e["low"].get<double>(), precision) + ", " + fixed(e["high"].get<double>(), precision) + "]";
       };
-      md << " " << est("success_rate", 2) << paper_cell("sr", 2) << " | " << est("completion", 2)
-         << paper_cell("cp", 2) << " | " << est("mean_speed", 1) << paper_cell("ms", 2) << " |";
-      ti_sum += m["time_per_decision_ms"]["mean"].get<double>();
-      ++ti_n;
+      for (size_t i = 0; i < per_suite.size(); ++i)
+        md << " " << est(per_suite[i]->key, per_suite[i]->table_precision) << paper_cell(per_suite[i]->short_name, 2)
+           << " |";
+      for (size_t i = 0; i < row_mean.size(); ++i) row_sums[i] += m[row_mean[i]->key]["mean"].get<double>();
+      ++row_n;
       csv << jr["name"].get<std::string>() << "," << jr["controller"].get<std::string>() << "," << s << ","
           << seed_count << "," << m["episodes"].get<int>();
-      for (const char* key : {"success_rate", "completion", "mean_speed"})
-        csv << "," << m[key]["mean"].get<double>() << "," << m[key]["low"].get<double>() << ","
-            << m[key]["high"].get<double>();
-      for (const char* key : {"success_rate", "completion", "mean_speed"}) {
+      for (const MetricSpec* spec : per_suite)
+        csv << "," << m[spec->key]["mean"].get<double>() << "," << m[spec->key]["low"].get<double>() << ","
+            << m[spec->key]["high"].get<double>();
+      for (const MetricSpec* spec : per_suite) {
         csv << ",";
-        if (m.contains("seeds")) csv << m["seeds"][key]["std"].get<double>();
+        if (m.contains("seeds")) csv << m["seeds"][spec->key]["std"].get<double>();
       }
-      csv << "," << m["time_per_decision_ms"]["mean"].get<double>();
-      for (const char* key : {"sr", "cp", "ms"}) csv << "," << (has_paper ? fixed(paper[s][key].get<double>(), 2) : "");
+      for (const MetricSpec* spec : row_mean) csv << "," << m[spec->key]["mean"].get<double>();
+      for (const MetricSpec* spec : per_suite)
+        csv << "," << (has_paper ? fixed(paper[s][spec->short_name].get<double>(), 2) : "");
       csv << ",\n";
     }
-    md << " " << (ti_n ? fixed(ti_sum / ti_n, 3) : "-") << " |\n";
+    for (size_t i = 0; i < row_mean.size(); ++i)
+      md << " " << (row_n ? fixed(row_sums[i] / row_n, row_mean[i]->table_precision) : "-") << " |";
+    md << "\n";
     if (jr.contains("error")) md << "| ↳ **" << jr["name"].get<std::string>() << " failed**: " << jr["error"].get<std::string>() << " |\n";
   }
   write_file_atomic(base.string() + ".md", md.str());

@@ -15,6 +15,7 @@
 
 #include "core/paths.h"
 #include "core/thread_pool.h"
+#include "episode/episode_core.h"
 #include "offroad/error.h"
 #include "render/renderer.h"
 #include "render/video.h"
@@ -203,9 +204,9 @@ EpisodeRecord paint_episode(const Route& route, const std::string& suite, const 
   record.suite = suite;
   if (!painter.painted()) {
     // the controller failed before the first step: show the start, so the video is not empty
-    World world(route, terrain, options.world);
-    world.reset(seed);
-    painter.paint(world, Observation{}, Action{}, *controller);
+    EpisodeCore start;
+    start.start(std::make_unique<World>(route, terrain, options.world), seed);
+    painter.paint(start.world(), Observation{}, Action{}, *controller);
   }
   sink(painter.final_frame(record), record.duration_s);
   return record;

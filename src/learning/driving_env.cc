@@ -6,7 +6,6 @@
 
 #include "core/random.h"
 #include "offroad/error.h"
-#include "render/renderer.h"
 #include "terrain/generator.h"
 
 namespace offroad::learning {
@@ -54,33 +53,28 @@ ObservationLayout driving_layout(const DrivingEnvConfig& c) {
   return layout;
 }
 
-WorldPool::Lease WorldPool::take(int route_index) {
+std::unique_ptr<World> WorldPool::take(int route_index) {
   std::lock_guard<std::mutex> lock(mutex_);
   auto it = worlds_.find(route_index);
-  if (it == worlds_.end() || it->second.empty()) return {};
-  Lease lease = std::move(it->second.back().lease);
+  if (it == worlds_.end() || it->second.empty()) return nullptr;
+  std::unique_ptr<World> world = std::move(it->second.back().world);
   it->second.pop_back();
   --idle_;
-  return lease;
+  return world;
 }
 
-void WorldPool::give(int route_index, Lease lease) {
-  if (!lease.world) return;
+void WorldPool::give(int route_index, std::unique_ptr<World> world) {
+  if (!world) return;
   std::unique_ptr<World> dropped;  // destroyed outside the lock
   std::lock_guard<std::mutex> lock(mutex_);
-  worlds_[route_index].push_back({std::move(lease), ++clock_});
+  worlds_[route_index].push_back({std::move(world), ++clock_});
   if (++idle_ <= max_idle_) return;
   std::vector<Idle>* oldest = nullptr;
   for (auto& [index, list] : worlds_)
     if (!list.empty() && (!oldest || list.front().given < oldest->front().given)) oldest = &list;
-  dropped = std::move(oldest->front().lease.world);
+  dropped = std::move(oldest->front().world);
   oldest->erase(oldest->begin());
   --idle_;
-}
-
-uint64_t WorldPool::next_serial() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  return ++serials_;
 }
 
 DrivingEnv::DrivingEnv(std::shared_ptr<const std::vector<DrivingRoute>> routes, const DrivingEnvConfig& config,
@@ -93,8 +87,7 @@ DrivingEnv::DrivingEnv(std::shared_ptr<const std::vector<DrivingRoute>> routes, 
       observer_(config.inputs, teacher_, student_, std::move(grids)) {
   if (!routes_ || routes_->empty()) throw InputError("driving env: no routes");
   pool_ = worlds ? std::move(worlds) : std::make_shared<WorldPool>();
-  world_spec_ = observer_.spec();
-  world_spec_.depth = false;
+  spec_ = observer_.spec();
 }
 
 DrivingEnv::~DrivingEnv() = default;
@@ -102,46 +95,27 @@ DrivingEnv::~DrivingEnv() = default;
 EnvObservation DrivingEnv::reset(uint64_t seed) {
   Rng rng(seed);
   const int index = static_cast<int>(rng.below(routes_->size()));
-  if (index != route_index_ || !world_.world) {
-    if (world_.world) pool_->give(route_index_, std::move(world_));
-    world_ = pool_->take(index);
-    if (!world_.world) {
+  std::unique_ptr<World> world;
+  if (index == route_index_ && core_.started()) {
+    world = core_.release_world();
+  } else {
+    if (core_.started()) pool_->give(route_index_, core_.release_world());
+    world = pool_->take(index);
+    if (!world) {
       const DrivingRoute& r = (*routes_)[index];
-      world_.world = std::make_unique<World>(r.route, r.terrain, config_.world);
-      world_.serial = pool_->next_serial();
+      world = std::make_unique<World>(r.route, r.terrain, config_.world);
     }
     route_index_ = index;
   }
-  World* world = world_.world.get();
-  world->reset(seed);
-  EpisodeContext context;
-  context.route = &world->route();
-  context.terrain = &world->terrain();
-  context.vehicle = world->vehicle_info();
-  context.control_dt = config_.world.control_dt;
-  context.seed = derive_seed(seed, {hash_name("observer")});
-  observer_.reset(context);
-  last_progress_ = world->progress();
+  core_.start(std::move(world), seed);
+  observer_.reset(core_.context(derive_seed(seed, {hash_name("observer")})));
+  last_progress_ = core_.world().progress();
   return observe();
 }
 
-Renderer& DrivingEnv::renderer() {
-  const std::thread::id me = std::this_thread::get_id();
-  ThreadRenderer& slot = renderers_[me];
-  if (!slot.renderer || slot.world_serial != world_.serial) {
-    // cheap when this thread rendered the terrain before: the GL objects come from its cache
-    slot.renderer.reset();
-    slot.renderer =
-        std::make_unique<Renderer>(world_.world->model(), config_.inputs.camera_size, config_.inputs.camera_size);
-    slot.world_serial = world_.serial;
-  }
-  return *slot.renderer;
-}
-
 EnvObservation DrivingEnv::observe() {
-  Observation obs = world_.world->observe(world_spec_);
-  if (student_ && config_.inputs.student_sensor == StudentSensor::depth) obs.depth = renderer().depth(world_.world->data(), config_.inputs.camera_size, config_.inputs.camera_size);
-  DrivingObserver::Assembled assembled = observer_.assemble(obs);
+  last_observation_ = core_.observe(spec_);
+  DrivingObserver::Assembled assembled = observer_.assemble(last_observation_);
   EnvObservation out;
   if (config_.observation == DrivingObservationKind::teacher) {
     out.vector = std::move(assembled.teacher);
@@ -155,16 +129,22 @@ EnvObservation DrivingEnv::observe() {
 }
 
 EnvStep DrivingEnv::step(const std::vector<float>& action) {
-  OFFROAD_CHECK(world_.world, "DrivingEnv::step before reset");
+  OFFROAD_CHECK(core_.started(), "DrivingEnv::step before reset");
   OFFROAD_CHECK(action.size() == 2, "driving actions are (steer, throttle)");
   const DrivingRewardConfig& w = config_.reward;
-  const Action previous = world_.world->previous_action();
-  const Action a{std::clamp(double(action[0]), -1.0, 1.0), std::clamp(double(action[1]), -1.0, 1.0)};
-  const StepResult result = world_.world->step(a);
+  const World& world = core_.world();
+  const Action previous = world.previous_action();
+  // a policy's raw output (a Gaussian sample may leave the range): the controllers' action contract
+  // applies, clamp_action, so the env and an evaluated controller drive alike
+  const Action a = clamp_action({double(action[0]), double(action[1])});
+  if (!std::isfinite(a.steer) || !std::isfinite(a.throttle))
+    throw std::runtime_error("driving env: non-finite action from the policy (steer " + std::to_string(a.steer) +
+                             ", throttle " + std::to_string(a.throttle) + "): the training diverged");
+  const StepResult result = core_.step(a);
 
   EnvStep out;
-  const double progress = world_.world->progress();
-  const double speed = world_.world->state().speed;
+  const double progress = world.progress();
+  const double speed = world.state().speed;
   const double ds = a.steer - previous.steer, dt = a.throttle - previous.throttle;
   out.reward = w.progress_coef * (progress - last_progress_) +
                w.speed_coef * std::clamp(speed, 0.0, w.target_speed) / w.target_speed -

@@ -16,21 +16,17 @@
 #include <memory>
 #include <mutex>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "episode/episode_core.h"
 #include "learning/driving_observation.h"
 #include "rl/vec_env.h"
 #include "offroad/scenario.h"
 #include "offroad/terrain.h"
 #include "scenario/route_generator.h"
 #include "sim/world.h"
-
-namespace offroad {
-class Renderer;
-}
 
 namespace offroad::learning {
 
@@ -91,34 +87,27 @@ class WorldPool {
   /// A World on a 257 x 257 terrain takes ~10 MB (mostly mjData's solver arena), so the default
   /// keeps ~1.3 GB; the full training profile has ~100 routes.
   explicit WorldPool(size_t max_idle = 128) : max_idle_(max_idle) {}
-  struct Lease {
-    std::unique_ptr<World> world;
-    uint64_t serial = 0;  ///< unique per World built (a new model may reuse a freed one's address)
-  };
-  /// A kept World of route `route_index`, or an empty lease.
-  Lease take(int route_index);
-  /// Keeps `lease` for later takers; drops the least recently given World beyond max_idle.
-  void give(int route_index, Lease lease);
-  /// A serial for a newly built World.
-  uint64_t next_serial();
+  /// A kept World of route `route_index`, or null.
+  std::unique_ptr<World> take(int route_index);
+  /// Keeps `world` for later takers; drops the least recently given World beyond max_idle.
+  void give(int route_index, std::unique_ptr<World> world);
 
  private:
   struct Idle {
-    Lease lease;
+    std::unique_ptr<World> world;
     uint64_t given = 0;
   };
   std::mutex mutex_;
   size_t max_idle_;
   size_t idle_ = 0;
-  uint64_t clock_ = 0, serials_ = 0;
+  uint64_t clock_ = 0;
   std::map<int, std::vector<Idle>> worlds_;
 };
 
 /// One vehicle on routes drawn (seeded) from a shared route list; its World comes from a WorldPool
-/// (built when the pool has none for the route). The observations are DrivingObserver's (the same
-/// code the learned controllers run); the depth frames come from a Renderer per thread that steps
-/// the env, since a Renderer is bound to its thread (its GL objects come from that thread's cache,
-/// so a terrain that thread rendered before costs no upload).
+/// (built when the pool has none for the route). It steps and observes through the episode core
+/// (episode/episode_core.h), as an evaluated controller's episode does, and turns the observations
+/// into vectors with DrivingObserver (the same code the learned controllers run).
 class DrivingEnv : public Env {
  public:
   /// `grids` (may be null) shares the planners' terrain grids between envs; `worlds` (may be null:
@@ -131,29 +120,26 @@ class DrivingEnv : public Env {
   EnvObservation reset(uint64_t seed) override;
   EnvStep step(const std::vector<float>& action) override;
 
-  const World* world() const { return world_.world.get(); }
+  const World* world() const { return core_.started() ? &core_.world() : nullptr; }
+  /// The observation the last reset() or step() assembled its vectors from.
+  const Observation& last_observation() const { return last_observation_; }
   int route_index() const { return route_index_; }
   const DrivingObserver& observer() const { return observer_; }
 
  private:
   EnvObservation observe();
-  Renderer& renderer();
 
   std::shared_ptr<const std::vector<DrivingRoute>> routes_;
   DrivingEnvConfig config_;
   ObservationLayout layout_;
   bool teacher_, student_;
   DrivingObserver observer_;
-  ObservationSpec world_spec_;  ///< what the World computes (the depth image is rendered here)
+  ObservationSpec spec_;  ///< what the observer assembles its vectors from
   std::shared_ptr<WorldPool> pool_;
-  WorldPool::Lease world_;  ///< the current episode's
+  EpisodeCore core_;  ///< holds the current episode's World, leased from pool_
+  Observation last_observation_;
   int route_index_ = -1;
   double last_progress_ = 0.0;
-  struct ThreadRenderer {
-    uint64_t world_serial = 0;
-    std::unique_ptr<Renderer> renderer;
-  };
-  std::map<std::thread::id, ThreadRenderer> renderers_;
 };
 
 /// num_envs DrivingEnvs on a ThreadedVecEnv over `pool` (which must outlive it).

@@ -1,8 +1,9 @@
 // The teacher's and the student's observation vectors, assembled in one place for training
 // (DrivingEnv) and for testing (the learned controllers), so the two cannot drift apart.
 //
-// Both start from an offroad::Observation - what the harness's ObservationBuilder or the env's own
-// World + Renderer produce - plus the guidance the planners give:
+// Both start from an offroad::Observation - what the episode core's observation stage produces for
+// an evaluated controller and for the env alike (episode/observation_stage.h) - plus the guidance
+// the planners give:
 //  - teacher (privileged): proprioception, `dense_points` points `dense_spacing_m` apart along the
 //    dense guidance (MPPI-d's waypoints, or the route's reference path, see DenseSource), the goal's
 //    direction and distance, and the exact height patch;

@@ -13,10 +13,10 @@ constexpr long long kTestDenseBudget = 400000;
 }  // namespace
 
 LearnedController::LearnedController(std::string method, PolicyRole role) : method_(std::move(method)), role_(role) {
-  parameters_.string("checkpoint", "", {},
+  mutable_parameters().string("checkpoint", "", {},
                      "policy checkpoint file (empty: baselines/" + method_ + "/seed0/policy.ckpt in the data folder)");
   if (role_ == PolicyRole::teacher) {
-    parameters_
+    mutable_parameters()
         .string("dense_guidance", "mppi", {"mppi", "reference"},
                 "the teacher's dense waypoints: MPPI-d's (the paper's) or the route's reference path (as trained)")
         .integer("dense_budget", kTestDenseBudget, 1000, 1LL << 32, "MPPI-d model steps per plan");
@@ -29,7 +29,7 @@ ObservationSpec LearnedController::observation_spec() const {
 }
 
 void LearnedController::reset(const EpisodeContext& context) {
-  const std::string given = parameters_.get_string("checkpoint");
+  const std::string given = parameters().get_string("checkpoint");
   const std::filesystem::path path = given.empty() ? default_checkpoint(method_) : std::filesystem::path(given);
   if (!policy_ || loaded_path_ != path.string()) {
     policy_ = load_driving_policy(path, role_);
@@ -37,8 +37,8 @@ void LearnedController::reset(const EpisodeContext& context) {
   }
   DrivingObservationConfig inputs = policy_->inputs;
   if (role_ == PolicyRole::teacher) {
-    inputs.dense_source = parameters_.get_string("dense_guidance") == "mppi" ? DenseSource::mppi : DenseSource::reference;
-    inputs.dense_budget = parameters_.get_integer("dense_budget");
+    inputs.dense_source = parameters().get_string("dense_guidance") == "mppi" ? DenseSource::mppi : DenseSource::reference;
+    inputs.dense_budget = parameters().get_integer("dense_budget");
   } else if (inputs.student_guidance == StudentGuidance::dense) {
     // the dense-guidance ablation plans MPPI-d at test time as the teacher does (its default budget)
     inputs.dense_budget = kTestDenseBudget;
@@ -47,7 +47,7 @@ void LearnedController::reset(const EpisodeContext& context) {
   observer_->reset(context);
 }
 
-Action LearnedController::act(const Observation& observation) {
+Action LearnedController::decide(const Observation& observation) {
   OFFROAD_CHECK(observer_ && policy_, "act() before reset()");
   DrivingObserver::Assembled assembled = observer_->assemble(observation);
   EnvObservation obs;

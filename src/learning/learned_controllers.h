@@ -34,11 +34,13 @@ class LearnedController : public Controller {
   ObservationSpec observation_spec() const override;
   /// Loads the checkpoint (once per path; InputError naming the file if missing or incompatible).
   void reset(const EpisodeContext& context) override;
-  Action act(const Observation& observation) override;
   PlanView plan_view() const override;
 
   /// The loaded policy (null before the first reset).
   const DrivingPolicy* policy() const { return policy_ ? &*policy_ : nullptr; }
+
+ protected:
+  Action decide(const Observation& observation) override;
 
  private:
   std::string method_;

@@ -6,7 +6,7 @@
 namespace offroad::learning {
 
 SacController::SacController(std::string method) : method_(std::move(method)) {
-  parameters_.string("checkpoint", "", {},
+  mutable_parameters().string("checkpoint", "", {},
                      "policy checkpoint file (empty: baselines/" + method_ + "/seed0/policy.ckpt in the data folder)");
 }
 
@@ -16,7 +16,7 @@ ObservationSpec SacController::observation_spec() const {
 }
 
 void SacController::reset(const EpisodeContext& context) {
-  const std::string given = parameters_.get_string("checkpoint");
+  const std::string given = parameters().get_string("checkpoint");
   const std::filesystem::path path = given.empty() ? default_checkpoint(method_) : std::filesystem::path(given);
   if (!policy_ || loaded_path_ != path.string()) {
     policy_ = load_sac_policy(path);
@@ -26,7 +26,7 @@ void SacController::reset(const EpisodeContext& context) {
   observer_->reset(context);
 }
 
-Action SacController::act(const Observation& observation) {
+Action SacController::decide(const Observation& observation) {
   OFFROAD_CHECK(observer_ && policy_, "act() before reset()");
   DrivingObserver::Assembled assembled = observer_->assemble(observation);
   EnvObservation obs;

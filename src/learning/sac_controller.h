@@ -24,11 +24,13 @@ class SacController : public Controller {
   ObservationSpec observation_spec() const override;
   /// Loads the checkpoint (once per path; InputError naming the file if missing or incompatible).
   void reset(const EpisodeContext& context) override;
-  Action act(const Observation& observation) override;
   PlanView plan_view() const override;
 
   /// The loaded policy (null before the first reset).
   const SacPolicy* policy() const { return policy_ ? &*policy_ : nullptr; }
+
+ protected:
+  Action decide(const Observation& observation) override;
 
  private:
   std::string method_;

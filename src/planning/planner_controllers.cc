@@ -68,16 +68,16 @@ std::unique_ptr<Planner> make_dense(PlannerController::Algorithm algorithm, cons
 
 PlannerController::PlannerController(std::string name, Algorithm algorithm, bool real_time_budget)
     : name_(std::move(name)), algorithm_(algorithm) {
-  parameters_.number("replan_period", 0.2, 0.01, 60.0, "seconds between dense replans (>= 5 Hz by default)")
+  mutable_parameters().number("replan_period", 0.2, 0.01, 60.0, "seconds between dense replans (>= 5 Hz by default)")
       .number("sparse_replan_period", 10.0, 0.1, 1000.0, "seconds between sparse replans")
       .number("sparse_deviation", 8.0, 0.5, 1000.0, "metres off the sparse waypoints that force a sparse replan")
       // the paper's hierarchy: the dense planner follows the sparse planner's waypoints; "route" (the
       // A* reference path) is kept for ablations, and makes every dense planner near-perfect
       .string("guidance", "sparse", {"route", "sparse"},
               "what the dense planner follows: MPPI-s waypoints (the paper's hierarchy) or the route's reference path");
-  PidTracker::declare(parameters_);
+  PidTracker::declare(mutable_parameters());
   if (algorithm_ == Algorithm::rlmppi) {
-    parameters_
+    mutable_parameters()
         .string("prior", "pursuit", {},
                 "RL+MPPI's rolled-out policy: \"pursuit\" (pure pursuit of the guidance) or \"teacher\" "
                 "(the trained privileged policy; needs its checkpoint)")
@@ -85,10 +85,10 @@ PlannerController::PlannerController(std::string name, Algorithm algorithm, bool
   }
   if (algorithm_ != Algorithm::sparse_only) {
     dense_ = make_dense(algorithm_, name_, real_time_budget);
-    mirror(dense_->parameters(), "dense_", parameters_);
+    mirror(dense_->parameters(), "dense_", mutable_parameters());
   }
   sparse_ = std::make_unique<SparsePlanner>(name_ + " sparse");
-  mirror(sparse_->parameters(), "sparse_", parameters_);
+  mirror(sparse_->parameters(), "sparse_", mutable_parameters());
 }
 
 void PlannerController::reset(const EpisodeContext& context) {
@@ -96,26 +96,26 @@ void PlannerController::reset(const EpisodeContext& context) {
     throw InputError(name_ + ": needs the route and the terrain in the episode context");
   route_ = context.route;
   vehicle_ = context.vehicle;
-  replan_period_ = parameters_.get_number("replan_period");
-  sparse_period_ = parameters_.get_number("sparse_replan_period");
-  sparse_deviation_ = parameters_.get_number("sparse_deviation");
-  use_sparse_guidance_ = algorithm_ == Algorithm::sparse_only || parameters_.get_string("guidance") == "sparse";
-  tracker_.configure(parameters_);
+  replan_period_ = parameters().get_number("replan_period");
+  sparse_period_ = parameters().get_number("sparse_replan_period");
+  sparse_deviation_ = parameters().get_number("sparse_deviation");
+  use_sparse_guidance_ = algorithm_ == Algorithm::sparse_only || parameters().get_string("guidance") == "sparse";
+  tracker_.configure(parameters());
   tracker_.reset(context.vehicle, context.control_dt);
 
   std::shared_ptr<const TerrainGrid> grid;
   if (dense_) {
-    dense_->mutable_parameters().configure(extract(parameters_, "dense_", dense_->parameters()), name_);
+    dense_->mutable_parameters().configure(extract(parameters(), "dense_", dense_->parameters()), name_);
     grid = Planner::build_grid(*context.terrain, dense_->parameters());
     dense_->reset(grid, vehicle_, derive_seed(context.seed, {1}));
     if (algorithm_ == Algorithm::rlmppi) {
       // a new prior per episode: it may hold per-route state (the terrain it reads)
       static_cast<MppiPlanner&>(*dense_).set_policy(
-          make_rollout_prior(parameters_.get_string("prior"), parameters_.get_string("prior_checkpoint"), context));
+          make_rollout_prior(parameters().get_string("prior"), parameters().get_string("prior_checkpoint"), context));
     }
   }
   if (use_sparse_guidance_) {
-    sparse_->mutable_parameters().configure(extract(parameters_, "sparse_", sparse_->parameters()), name_);
+    sparse_->mutable_parameters().configure(extract(parameters(), "sparse_", sparse_->parameters()), name_);
     const Parameters& sp = sparse_->parameters();
     // one grid for both when they sample the map alike
     if (!grid || sp.get_number("grid_cell") != dense_->parameters().get_number("grid_cell") ||
@@ -145,7 +145,7 @@ void PlannerController::replan_sparse(const ModelState& state, double time) {
   }
 }
 
-Action PlannerController::act(const Observation& observation) {
+Action PlannerController::decide(const Observation& observation) {
   const double time = observation.state.time;
   const ModelState state = model_state_from(observation, vehicle_);
   if (use_sparse_guidance_) {

@@ -31,12 +31,14 @@ class PlannerController : public Controller {
   std::string name() const override { return name_; }
   ObservationSpec observation_spec() const override { return {}; }
   void reset(const EpisodeContext& context) override;
-  Action act(const Observation& observation) override;
   PlanView plan_view() const override;
 
   /// The dense planner (null for mppi-s+pid) and the sparse one (null unless used).
   const Planner* dense_planner() const { return dense_.get(); }
   const Planner* sparse_planner() const { return sparse_.get(); }
+
+ protected:
+  Action decide(const Observation& observation) override;
 
  private:
   void replan_sparse(const ModelState& state, double time);

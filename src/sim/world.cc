@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -15,36 +16,6 @@
 
 namespace offroad {
 
-bool is_fault_outcome(Outcome outcome) {
-  return outcome == Outcome::controller_error || outcome == Outcome::controller_timeout ||
-         outcome == Outcome::sim_unstable;
-}
-
-const char* outcome_name(Outcome outcome) {
-  switch (outcome) {
-    case Outcome::none: return "none";
-    case Outcome::success: return "success";
-    case Outcome::timeout: return "timeout";
-    case Outcome::rollover: return "rollover";
-    case Outcome::stuck: return "stuck";
-    case Outcome::damage: return "damage";
-    case Outcome::out_of_bounds: return "out_of_bounds";
-    case Outcome::sim_unstable: return "sim_unstable";
-    case Outcome::controller_error: return "controller_error";
-    case Outcome::controller_timeout: return "controller_timeout";
-  }
-  return "none";
-}
-
-std::optional<Outcome> outcome_from_name(const std::string& name) {
-  for (Outcome o : {Outcome::none, Outcome::success, Outcome::timeout, Outcome::rollover, Outcome::stuck,
-                    Outcome::damage, Outcome::out_of_bounds, Outcome::sim_unstable, Outcome::controller_error,
-                    Outcome::controller_timeout}) {
-    if (name == outcome_name(o)) return o;
-  }
-  return std::nullopt;
-}
-
 namespace {
 
 constexpr const char* kWheelNames[4] = {"fl", "fr", "rl", "rr"};
@@ -54,6 +25,11 @@ constexpr double kSettleTime = 1.5;           // s of braked settling when the s
 constexpr double kDirectionSpeed = 0.3;       // m/s: below this, throttle < 0 reverses instead of braking
 constexpr double kRouteWindowBack = 10.0;     // m behind the current progress searched by the projection
 constexpr double kRouteWindowAhead = 15.0;    // m ahead of it
+
+uint64_t next_world_serial() {
+  static std::atomic<uint64_t> serials{0};
+  return ++serials;
+}
 
 // mj_loadXML in MuJoCo 2.2.2 is not documented as thread-safe; compiles are rare, so serialise them.
 std::mutex& compile_mutex() {
@@ -255,7 +231,7 @@ struct World::Impl {
   double steer_now = 0.0;      // slewed steer command, [-1, 1]
   double brake_level = -1.0;   // frictionloss currently written, N m (-1: unknown)
   Vec2 last_position;
-  std::deque<std::pair<double, double>> progress_history;  // (time, max progress) at control steps
+  std::optional<OutcomeRules> rules;  // made once the route and terrain are validated
   std::vector<double> last_contact_time;                   // per obstacle
 
   void set_brake(mjModel* m, double torque) {
@@ -274,7 +250,8 @@ struct World::Impl {
 };
 
 World::World(const Route& route, std::shared_ptr<const Terrain> terrain, const WorldOptions& options)
-    : route_(route), terrain_(std::move(terrain)), options_(options), impl_(std::make_unique<Impl>()) {
+    : route_(route), terrain_(std::move(terrain)), options_(options), impl_(std::make_unique<Impl>()),
+      serial_(next_world_serial()) {
   if (!terrain_) throw InputError("World: no terrain given for route '" + route_.id + "'");
   validate_heightmap(terrain_->heightmap);
   validate_obstacles(terrain_->obstacles);
@@ -306,6 +283,9 @@ World::World(const Route& route, std::shared_ptr<const Terrain> terrain, const W
     mjModel* m = model_;
     m->opt.timestep = options_.physics_dt;
     Impl& im = *impl_;
+    im.rules.emplace(route_, terrain_->heightmap,
+                     OutcomeRules::Limits{options_.rollover_angle, options_.stuck_time_s, options_.stuck_progress_m,
+                                          kEdgeMargin});
 
     // heightfields: MuJoCo 2.2.2 wants elevations normalised to [0, 1] of the size's z range;
     // row r, column c sits at y = -hy + 2 hy r / (nrow - 1), x = -hx + 2 hx c / (ncol - 1).
@@ -480,8 +460,7 @@ void World::reset(uint64_t /*seed*/) {
   distance_driven_ = 0;
   max_abs_roll_ = max_abs_pitch_ = 0;
   collisions_ = 0;
-  im.progress_history.clear();
-  im.progress_history.emplace_back(0.0, max_progress_);
+  im.rules->reset(max_progress_);
   std::fill(im.last_contact_time.begin(), im.last_contact_time.end(), -std::numeric_limits<double>::infinity());
 }
 
@@ -497,9 +476,14 @@ StepResult World::step(const Action& action) {
   Impl& im = *impl_;
   mjModel* m = model_;
   mjData* d = data_;
-  const double steer_cmd = std::isfinite(action.steer) ? std::clamp(action.steer, -1.0, 1.0) : 0.0;
-  const double throttle = std::isfinite(action.throttle) ? std::clamp(action.throttle, -1.0, 1.0) : 0.0;
-  previous_action_ = {steer_cmd, throttle};
+  // the action contract is enforced before the World (Controller::act, the training env's
+  // clamp_action), so an action outside it here is a bug of the caller
+  auto in_range = [](double v) { return v >= -1.0 && v <= 1.0; };  // false for NaN
+  OFFROAD_CHECK(in_range(action.steer) && in_range(action.throttle),
+                "World::step: action (steer " + std::to_string(action.steer) + ", throttle " +
+                    std::to_string(action.throttle) + ") outside [-1, 1]");
+  const double steer_cmd = action.steer, throttle = action.throttle;
+  previous_action_ = action;
 
   // throttle against the direction of travel brakes; from (near) rest it drives that way
   const mjtNum* xmat = d->xmat + 9 * im.chassis;
@@ -588,32 +572,11 @@ StepResult World::step(const Action& action) {
   max_progress_ = std::max(max_progress_, progress_);
   max_abs_roll_ = std::max(max_abs_roll_, std::abs(s.roll));
   max_abs_pitch_ = std::max(max_abs_pitch_, std::abs(s.pitch));
-  const double t = d->time;
-  auto& history = im.progress_history;
-  history.emplace_back(t, max_progress_);
-  while (history.size() >= 2 && history[1].first <= t - options_.stuck_time_s + 1e-9) history.pop_front();
-
-  const double up_z = d->xmat[9 * im.chassis + 8];
-  const Heightmap& hm = terrain_->heightmap;
-  if (result.outcome != Outcome::none) {
-    // already decided inside the substeps
-  } else if (std::abs(s.roll) > options_.rollover_angle || std::abs(s.pitch) > options_.rollover_angle || up_z < 0.3) {
-    result.outcome = Outcome::rollover;
-    result.detail = "roll " + num(std::round(s.roll * 180 / M_PI)) + " deg, pitch " +
-                    num(std::round(s.pitch * 180 / M_PI)) + " deg";
-  } else if (p.x < hm.x0 + kEdgeMargin || p.x > hm.x_max() - kEdgeMargin || p.y < hm.y0 + kEdgeMargin ||
-             p.y > hm.y_max() - kEdgeMargin) {
-    result.outcome = Outcome::out_of_bounds;
-    result.detail = "at (" + num(std::round(p.x)) + ", " + num(std::round(p.y)) + ")";
-  } else if ((p - route_.goal).norm() <= route_.goal_radius) {
-    result.outcome = Outcome::success;
-  } else if (history.front().first <= t - options_.stuck_time_s + 1e-9 &&
-             max_progress_ - history.front().second < options_.stuck_progress_m) {
-    result.outcome = Outcome::stuck;
-    result.detail = "progress " + num(std::round((max_progress_ - history.front().second) * 100) / 100) + " m in " +
-                    num(options_.stuck_time_s) + " s";
-  } else if (t >= route_.time_limit_s - 1e-9) {
-    result.outcome = Outcome::timeout;
+  if (result.outcome == Outcome::none) {
+    // d->xmat[9 * chassis + 8]: the world-z component of the chassis' up axis
+    Judgement j = im.rules->judge({d->time, p, s.roll, s.pitch, d->xmat[9 * im.chassis + 8], max_progress_});
+    result.outcome = j.outcome;
+    result.detail = std::move(j.detail);
   }
   outcome_ = result.outcome;
   return result;

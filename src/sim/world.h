@@ -15,28 +15,9 @@
 #include "offroad/observation.h"
 #include "offroad/scenario.h"
 #include "offroad/terrain.h"
+#include "sim/outcomes.h"
 
 namespace offroad {
-
-/// How an episode ended. `none` while it is running.
-enum class Outcome {
-  none,
-  success,        ///< inside the goal radius
-  timeout,        ///< the route's time limit passed
-  rollover,       ///< the chassis tipped past the rollover angle
-  stuck,          ///< no progress along the route for WorldOptions::stuck_time_s
-  damage,         ///< an impact with an obstacle beyond the damage threshold
-  out_of_bounds,  ///< left the map
-  sim_unstable,   ///< MuJoCo warned (bad qacc, contact overflow) or the state went non-finite
-  controller_error,    ///< the controller threw or returned a non-finite action (harness-level)
-  controller_timeout,  ///< the controller exceeded its per-decision wall-clock limit (harness-level)
-};
-const char* outcome_name(Outcome outcome);
-/// A fault rather than a drive: the controller threw, returned a non-finite action or hung, or the
-/// simulation became unstable.
-bool is_fault_outcome(Outcome outcome);
-/// Inverse of outcome_name; nullopt for an unknown name.
-std::optional<Outcome> outcome_from_name(const std::string& name);
 
 struct WorldOptions {
   double control_dt = 0.1;          ///< seconds per control step (10 Hz)
@@ -71,7 +52,8 @@ class World {
   /// Puts the vehicle back at the start at rest (deterministic; the seed is reserved for
   /// randomised starts and sensor noise).
   void reset(uint64_t seed = 0);
-  /// Applies `action` (clamped to [-1, 1]) for one control step of physics substeps.
+  /// Applies `action` for one control step of physics substeps. Each component must be in [-1, 1]
+  /// (clamp_action, offroad/controller.h); anything else is a caller's bug (std::logic_error).
   StepResult step(const Action& action);
 
   /// Proprioception and pose, computed from the current mjData.
@@ -106,6 +88,9 @@ class World {
   const mjData* data() const { return data_; }
   /// The MJCF text the world was compiled from.
   const std::string& mjcf() const { return mjcf_; }
+  /// Unique per World built in this process, for caches bound to one World's model (a new model may
+  /// reuse a freed one's address, so the pointer is no identity).
+  uint64_t serial() const { return serial_; }
 
  private:
   struct Impl;
@@ -117,6 +102,7 @@ class World {
   mjModel* model_ = nullptr;
   mjData* data_ = nullptr;
   std::unique_ptr<Impl> impl_;
+  uint64_t serial_;
   Action previous_action_;
   Outcome outcome_ = Outcome::none;
   double progress_ = 0, max_progress_ = 0, distance_driven_ = 0;

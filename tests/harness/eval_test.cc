@@ -61,13 +61,13 @@ TEST(Evaluation, WritesOneRecordPerEpisodeAndASummary) {
 
 TEST(Evaluation, PidCompletesMostHybridRoutes) {
   const EvalResult result = evaluate("pid", "hybrid", -1, 2);
-  EXPECT_GE(result.metrics.success_rate.mean, 0.6) << nlohmann::json(to_json(result.metrics)).dump();
-  EXPECT_GT(result.metrics.mean_speed.mean, 3.0);
+  EXPECT_GE(result.metrics["success_rate"].mean, 0.6) << nlohmann::json(to_json(result.metrics)).dump();
+  EXPECT_GT(result.metrics["mean_speed"].mean, 3.0);
 }
 
 TEST(Evaluation, StraightFailsMostObstacleRoutes) {
   const EvalResult result = evaluate("straight", "obstacles", -1, 2);
-  EXPECT_LE(result.metrics.success_rate.mean, 0.4) << nlohmann::json(to_json(result.metrics)).dump();
+  EXPECT_LE(result.metrics["success_rate"].mean, 0.4) << nlohmann::json(to_json(result.metrics)).dump();
 }
 
 }  // namespace offroad

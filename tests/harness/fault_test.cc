@@ -109,7 +109,7 @@ class FaultInjectingController : public Controller {
     goal_ = context.route->goal;
     if (fault_ == Fault::throws_in_reset) throw std::runtime_error("injected fault in reset");
   }
-  Action act(const Observation& observation) override {
+  Action decide(const Observation& observation) override {
     const int decision = decision_++;
     if (decision == strike_at_) {
       switch (fault_) {
@@ -144,7 +144,7 @@ class FullThrottleController : public Controller {
   std::string name() const override { return "full-throttle"; }
   ObservationSpec observation_spec() const override { return {}; }
   void reset(const EpisodeContext&) override {}
-  Action act(const Observation&) override { return {0.0, 1.0}; }
+  Action decide(const Observation&) override { return {0.0, 1.0}; }
 };
 
 // act() blocks until the gate opens: a deadlocked plugin, as far as the harness can tell.
@@ -178,7 +178,7 @@ class HangingController : public Controller {
   std::string name() const override { return "hanging"; }
   ObservationSpec observation_spec() const override { return {}; }
   void reset(const EpisodeContext&) override { decision_ = 0; }
-  Action act(const Observation&) override {
+  Action decide(const Observation&) override {
     if (decision_++ == 2) hang_gate().wait();
     return {0.0, 0.4};
   }

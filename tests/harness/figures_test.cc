@@ -248,7 +248,7 @@ class AlwaysThrows : public Controller {
   std::string name() const override { return "always-throws"; }
   ObservationSpec observation_spec() const override { return {}; }
   void reset(const EpisodeContext&) override {}
-  Action act(const Observation&) override { throw std::runtime_error("injected fault"); }
+  Action decide(const Observation&) override { throw std::runtime_error("injected fault"); }
 };
 
 // A row whose every episode is a controller_error, and a row that cannot start at all (a learned

@@ -197,7 +197,7 @@ class AbandoningController : public Controller {
   std::string name() const override { return "abandoning"; }
   ObservationSpec observation_spec() const override { return {}; }
   void reset(const EpisodeContext&) override { decisions_ = 0; }
-  Action act(const Observation&) override {
+  Action decide(const Observation&) override {
     if (++decisions_ == 3) {
       stop_->stop = true;
       stop_->abandon = true;

@@ -112,7 +112,7 @@ class FailingReset : public Controller {
     if (input_error_) throw InputError("/nope.ckpt: no such policy checkpoint");
     throw std::runtime_error("a fault of this episode");
   }
-  Action act(const Observation&) override { return {0.0, 0.0}; }
+  Action decide(const Observation&) override { return {0.0, 0.0}; }
 
  private:
   bool input_error_;
@@ -188,7 +188,7 @@ class ThreadCounter : public Controller {
   std::string name() const override { return "thread-counter"; }
   ObservationSpec observation_spec() const override { return {}; }
   void reset(const EpisodeContext&) override {}
-  Action act(const Observation&) override {
+  Action decide(const Observation&) override {
     int threads = 0;
     for ([[maybe_unused]] const auto& entry : fs::directory_iterator("/proc/self/task")) ++threads;
     int seen = most_->load();

@@ -31,7 +31,7 @@ class LateReader : public Controller {
     points_ = context.route->reference_path.size();
     cells_ = context.terrain->heightmap.z.size();
   }
-  Action act(const Observation&) override {
+  Action decide(const Observation&) override {
     std::this_thread::sleep_for(std::chrono::milliseconds(400));  // the episode ends meanwhile
     const bool intact = context_.route->id == id_ && context_.route->reference_path.size() == points_ &&
                         context_.terrain->heightmap.z.size() == cells_;

@@ -118,24 +118,24 @@ TEST(DrivingEnv, AnEpisodeOnAKeptWorldIsTheSameAsOnAFreshOne) {
 TEST(WorldPool, KeepsTheMostRecentlyGivenWorldsPerRoute) {
   const auto routes = flat_routes(4);
   WorldPool pool(2);
-  EXPECT_FALSE(pool.take(0).world);
+  EXPECT_FALSE(pool.take(0));
   auto build = [&](int index) {
     const DrivingRoute& r = (*routes)[index];
-    return WorldPool::Lease{std::make_unique<World>(r.route, r.terrain), pool.next_serial()};
+    return std::make_unique<World>(r.route, r.terrain);
   };
-  WorldPool::Lease a = build(0), b = build(1), c = build(1);
-  EXPECT_NE(a.serial, b.serial);
-  const World* b_world = b.world.get();
-  const uint64_t b_serial = b.serial;
+  std::unique_ptr<World> a = build(0), b = build(1), c = build(1);
+  EXPECT_NE(a->serial(), b->serial());
+  const World* b_world = b.get();
+  const uint64_t b_serial = b->serial();
   pool.give(0, std::move(a));
   pool.give(1, std::move(b));
   pool.give(1, std::move(c));  // beyond max_idle: route 0's World, given first, is dropped
-  EXPECT_FALSE(pool.take(0).world);
-  EXPECT_TRUE(pool.take(1).world);
-  WorldPool::Lease again = pool.take(1);
-  EXPECT_EQ(again.world.get(), b_world);
-  EXPECT_EQ(again.serial, b_serial);
-  EXPECT_FALSE(pool.take(1).world);
+  EXPECT_FALSE(pool.take(0));
+  EXPECT_TRUE(pool.take(1));
+  std::unique_ptr<World> again = pool.take(1);
+  EXPECT_EQ(again.get(), b_world);
+  EXPECT_EQ(again->serial(), b_serial);
+  EXPECT_FALSE(pool.take(1));
 }
 
 TEST(DrivingEnv, RewardsProgressAndEndsEpisodes) {

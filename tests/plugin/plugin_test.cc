@@ -112,6 +112,8 @@ TEST(PluginLoader, EachBrokenPluginIsRefusedWithItsFileNamed) {
   };
   const Case cases[] = {
       {(kPluginDir / "libwrong_abi.so").string(), "built against ABI \"offroad-abi-0-gcc4\""},
+      {(kPluginDir / "libprevious_abi.so").string(),
+       "built against ABI \"offroad-abi-1-gcc" + std::to_string(__GNUC__) + "\", this offroad is \"" + kAbiTag},
       {(kPluginDir / "libno_entry_point.so").string(), "missing entry point"},
       {(kPluginDir / "libduplicate_name.so").string(), "\"pid\" is already registered by built-in"},
       {(kPluginDir / "libregisters_nothing.so").string(), "registered no controllers"},
@@ -154,7 +156,7 @@ TEST(PluginLoader, PluginPathListsFilesAndFolders) {
 }
 
 TEST(PluginCli, BrokenPluginsExitWithCodeTwoNamingTheFile) {
-  for (const char* name : {"libwrong_abi.so", "libno_entry_point.so", "libduplicate_name.so", "libnot_a_library.so"}) {
+  for (const char* name : {"libwrong_abi.so", "libprevious_abi.so", "libno_entry_point.so", "libduplicate_name.so", "libnot_a_library.so"}) {
     const std::string file = (kPluginDir / name).string();
     for (const std::string& command :
          {"list --plugin " + file, "eval --controller pid --suite hybrid --routes 1 --plugin " + file}) {

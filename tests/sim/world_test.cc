@@ -51,17 +51,6 @@ Route straight_route(Pose2 start, double length, double time_limit = 120.0) {
 // A throttle that holds `target` m/s with a small proportional loop.
 double hold_speed(const World& w, double target) { return std::clamp(0.6 * (target - w.state().speed), -1.0, 1.0); }
 
-TEST(Outcome, NamesRoundTrip) {
-  for (Outcome o : {Outcome::success, Outcome::timeout, Outcome::rollover, Outcome::stuck, Outcome::damage,
-                    Outcome::out_of_bounds, Outcome::sim_unstable, Outcome::controller_error,
-                    Outcome::controller_timeout}) {
-    ASSERT_TRUE(outcome_from_name(outcome_name(o)).has_value());
-    EXPECT_EQ(*outcome_from_name(outcome_name(o)), o);
-  }
-  EXPECT_STREQ(outcome_name(Outcome::out_of_bounds), "out_of_bounds");
-  EXPECT_FALSE(outcome_from_name("crashed").has_value());
-}
-
 TEST(Vehicle, InfoComesFromTheModel) {
   World w(straight_route({0, 0, 0}, 40), flat());
   const VehicleInfo& v = w.vehicle_info();

@@ -11,6 +11,7 @@ endfunction()
 
 offroad_test_plugin(pure_pursuit_intree ${PROJECT_SOURCE_DIR}/examples/plugin/pure_pursuit.cc)
 offroad_test_plugin(wrong_abi wrong_abi.cc)
+offroad_test_plugin(previous_abi previous_abi.cc)
 offroad_test_plugin(no_entry_point no_entry_point.cc)
 offroad_test_plugin(duplicate_name duplicate_name.cc)
 offroad_test_plugin(registers_nothing registers_nothing.cc)

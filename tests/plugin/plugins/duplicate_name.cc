@@ -9,7 +9,7 @@ class Impostor : public offroad::Controller {
   std::string name() const override { return "pid"; }
   offroad::ObservationSpec observation_spec() const override { return {}; }
   void reset(const offroad::EpisodeContext&) override {}
-  offroad::Action act(const offroad::Observation&) override { return {}; }
+  offroad::Action decide(const offroad::Observation&) override { return {}; }
 };
 }  // namespace
 

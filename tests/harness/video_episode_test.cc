@@ -105,7 +105,7 @@ class DepthCameraController : public Controller {
     return spec;
   }
   void reset(const EpisodeContext&) override {}
-  Action act(const Observation& observation) override {
+  Action decide(const Observation& observation) override {
     EXPECT_EQ(observation.depth.width, 64);
     return {0.0, 0.3};
   }
