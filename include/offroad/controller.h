@@ -72,9 +72,10 @@ class Controller {
   /// resets one controller before the first episode and stops the run with that message (exit 2).
   /// Any other exception is a fault of the episode, recorded as its controller_error.
   virtual void reset(const EpisodeContext& context) = 0;
-  /// The next action: decide()'s, each component clamped to [-1, 1] (clamp_action), which is what
-  /// the World applies and the episode records. Throws NonFiniteAction when decide() returned a NaN
-  /// or infinite component; exceptions from decide() pass through unchanged.
+  /// The next action: decide()'s, each component clamped to [-1, 1] (clamp_action). It is what the
+  /// World applies, the episode's observers (videos) are shown and the next observation's
+  /// previous_action holds. Throws NonFiniteAction when decide() returned a NaN or infinite
+  /// component; exceptions from decide() pass through unchanged.
   Action act(const Observation& observation);
   /// The controller's current plan, if it has one.
   virtual PlanView plan_view() const { return {}; }

@@ -87,8 +87,6 @@ size_t metric_index(const std::string& key) {
 }
 }  // namespace
 
-const MetricSpec& metric_spec(const std::string& key) { return metric_specs()[metric_index(key)]; }
-
 const Estimate& Metrics::operator[](const std::string& key) const { return estimates.at(metric_index(key)); }
 
 Estimate compute_metric(const MetricSpec& spec, const std::vector<EpisodeRecord>& records) {

@@ -57,8 +57,6 @@ struct MetricSpec {
 
 /// Every metric, in the order the tables show them.
 const std::vector<MetricSpec>& metric_specs();
-/// The spec named `key`; std::logic_error for an unknown one (a bug of the caller).
-const MetricSpec& metric_spec(const std::string& key);
 
 struct Metrics {
   std::vector<Estimate> estimates;      ///< one per metric_specs() entry, in its order
