@@ -12,7 +12,7 @@
 #include <string>
 
 #include "../short_suite.h"
-#include "command.h"
+#include "../command.h"
 #include "core/json_reader.h"
 #include "core/paths.h"
 #include "harness/run_files.h"

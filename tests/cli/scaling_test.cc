@@ -13,7 +13,7 @@
 #include <thread>
 
 #include "../short_suite.h"
-#include "command.h"
+#include "../command.h"
 #include "core/json_reader.h"
 #include "core/paths.h"
 #include "harness/episode.h"

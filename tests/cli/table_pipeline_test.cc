@@ -13,7 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "command.h"
+#include "../command.h"
 
 namespace {
 

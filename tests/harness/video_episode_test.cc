@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "../temp_dir.h"
 #include "harness/evaluation.h"
 #include "offroad/error.h"
 #include "offroad/registry.h"
@@ -20,12 +21,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path temp_dir(const std::string& name) {
-  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "video_episode" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+fs::path temp_dir(const std::string& name) { return test::temp_dir("video_episode/" + name); }
 
 std::vector<cv::Mat> decode(const fs::path& file) {
   cv::VideoCapture capture(file.string());

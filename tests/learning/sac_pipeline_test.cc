@@ -13,7 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "../cli/command.h"
+#include "../command.h"
 
 namespace offroad {
 namespace {

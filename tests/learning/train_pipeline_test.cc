@@ -12,7 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "../cli/command.h"
+#include "../command.h"
 
 #include "learning/learned_controllers.h"
 #include "offroad/error.h"

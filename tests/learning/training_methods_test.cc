@@ -5,7 +5,7 @@
 
 #include <set>
 
-#include "../cli/command.h"
+#include "../command.h"
 #include "learning/learned_controllers.h"
 #include "learning/training_pipeline.h"
 #include "offroad/error.h"

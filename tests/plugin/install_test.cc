@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "../cli/command.h"
+#include "../command.h"
 
 namespace {
 

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "../command.h"
 #include "harness/plugins.h"
 #include "offroad/error.h"
 #include "offroad/registry.h"
@@ -27,31 +28,13 @@ namespace fs = std::filesystem;
 const fs::path kPluginDir = OFFROAD_TEST_PLUGIN_DIR;
 const std::string kGood = (kPluginDir / "libpure_pursuit_intree.so").string();
 
-struct CommandResult {
-  int code = -1;
-  std::string output;
-};
+using test::CommandResult;
+using test::shell;
 
-CommandResult shell(const std::string& command) {
-  CommandResult r;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), buf.size(), pipe)) r.output += buf.data();
-  const int status = pclose(pipe);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+/// `offroad ARGS`, `env` (variable assignments) before it
+CommandResult offroad(const std::string& args, const std::string& env = "") { return test::run(args, env); }
 
-CommandResult offroad(const std::string& args, const std::string& env = "") {
-  return shell(env + (env.empty() ? "" : " ") + OFFROAD_BINARY + std::string(" ") + args);
-}
-
-fs::path temp_dir(const std::string& name) {
-  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "plugin" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+fs::path temp_dir(const std::string& name) { return test::temp_dir("plugin/" + name); }
 
 nlohmann::json read_json(const fs::path& file) {
   std::ifstream in(file);

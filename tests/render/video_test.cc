@@ -11,6 +11,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "offroad/error.h"
+#include "../command.h"
 #include "mjcf_fixture.h"
 #include "render/renderer.h"
 
@@ -19,22 +20,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path temp_dir(const std::string& name) {
-  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "render" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
-std::string run(const std::string& command) {
-  std::string out;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return out;
-  char buffer[256];
-  while (fgets(buffer, sizeof buffer, pipe)) out += buffer;
-  pclose(pipe);
-  return out;
-}
+fs::path temp_dir(const std::string& name) { return test::temp_dir("render/" + name); }
 
 cv::Mat synthetic_frame(int i, int width, int height) {
   cv::Mat frame(height, width, CV_8UC3, cv::Scalar(90, 120, 60));
@@ -76,9 +62,10 @@ TEST(VideoWriter, WritesBrowserPlayableH264) {
     EXPECT_LT(distance(i, i), distance(i, i + 1)) << "frame " << i;
   }
 
-  const std::string probe = run("ffprobe -v error -select_streams v:0 -show_entries "
-                                "stream=codec_name,pix_fmt -of default=noprint_wrappers=1 '" +
-                                file.string() + "'");
+  const std::string probe = test::shell("ffprobe -v error -select_streams v:0 -show_entries "
+                                        "stream=codec_name,pix_fmt -of default=noprint_wrappers=1 " +
+                                        test::shell_quoted(file))
+                                .output;
   EXPECT_NE(probe.find("codec_name=h264"), std::string::npos) << probe;
   EXPECT_NE(probe.find("pix_fmt=yuv420p"), std::string::npos) << probe;
 

@@ -1,5 +1,5 @@
-// Running the built `offroad` binary from a test: to completion (run), or in the background so the
-// test can signal it (start). OFFROAD_BINARY and OFFROAD_TEST_TMP come from tests/CMakeLists.txt.
+// The tests' one way to run a command: any shell command line (shell), the built `offroad` binary to
+// completion (run), or in the background so the test can signal it (start). OFFROAD_BINARY and OFFROAD_TEST_TMP come from tests/CMakeLists.txt.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -16,7 +16,7 @@
 #include <sstream>
 #include <string>
 
-#include "../temp_dir.h"
+#include "temp_dir.h"
 
 extern char** environ;
 
