@@ -73,8 +73,7 @@ IterationStats DaggerTrainer::iterate() {
     if (visited.image.rows() > 0) visited.image.middleCols(first, n) = observations_.image;
     VecStep step = env_.step(actions);
     for (const EpisodeSummary& episode : step.finished) {
-      recent_.push_back(episode);
-      if (static_cast<int>(recent_.size()) > config_.stats_window) recent_.pop_front();
+      recent_.add(episode);
       ++episodes_;
     }
     observations_ = std::move(step.observations);
@@ -102,21 +101,12 @@ IterationStats DaggerTrainer::iterate() {
   stats.iteration = iteration_;
   stats.env_steps = aggregate_.size();
   stats.episodes = episodes_;
-  if (!recent_.empty()) {
-    double ret = 0, len = 0, succ = 0;
-    for (const EpisodeSummary& e : recent_) ret += e.episode_return, len += e.length, succ += e.success ? 1 : 0;
-    stats.episodic_return = ret / recent_.size();
-    stats.episodic_length = len / recent_.size();
-    stats.success_rate = succ / recent_.size();
-  }
+  recent_.summarise(stats);
   stats.policy_loss = stats.bc_loss = minibatches ? loss / minibatches : stats.bc_loss;
   stats.entropy = student_.distribution().entropy();
   stats.learning_rate = config_.learning_rate;
   stats.teacher_minibatches = minibatches;
-  const auto t1 = std::chrono::steady_clock::now();
-  const double seconds = std::chrono::duration<double>(t1 - t0).count();
-  stats.steps_per_second = seconds > 0 ? double(config_.steps_per_env) * n / seconds : 0.0;
-  stats.wall_time_s = std::chrono::duration<double>(t1 - start_).count();
+  set_iteration_timing(stats, double(config_.steps_per_env) * n, t0, start_);
   return stats;
 }
 

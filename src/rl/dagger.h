@@ -79,7 +79,7 @@ class DaggerTrainer {
   ObservationBatch observations_;
   ObservationBatch aggregate_;
   nn::Matrix labels_;
-  std::deque<EpisodeSummary> recent_;
+  RecentEpisodes recent_{config_.stats_window};
   long long iteration_ = 0, episodes_ = 0;
   double last_teacher_share_ = 0.0;
   std::chrono::steady_clock::time_point start_;

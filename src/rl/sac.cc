@@ -466,8 +466,7 @@ IterationStats SacTrainer::iterate() {
     }
     replay_.add(observations_, actions, step.rewards, step.terminated, next);
     for (const EpisodeSummary& episode : step.finished) {
-      recent_.push_back(episode);
-      if (static_cast<int>(recent_.size()) > config_.stats_window) recent_.pop_front();
+      recent_.add(episode);
       ++episodes_;
     }
     observations_ = std::move(step.observations);
@@ -492,15 +491,7 @@ IterationStats SacTrainer::iterate() {
   stats.iteration = iteration_;
   stats.env_steps = env_steps_;
   stats.episodes = episodes_;
-  if (recent_.empty()) {
-    stats.episodic_return = stats.episodic_length = stats.success_rate = kNaN;
-  } else {
-    double ret = 0, len = 0, succ = 0;
-    for (const EpisodeSummary& e : recent_) ret += e.episode_return, len += e.length, succ += e.success ? 1 : 0;
-    stats.episodic_return = ret / recent_.size();
-    stats.episodic_length = len / recent_.size();
-    stats.success_rate = succ / recent_.size();
-  }
+  recent_.summarise(stats);
   stats.policy_loss = updates ? actor / updates : kNaN;
   stats.value_loss = kNaN;
   stats.tad_loss = stats.approx_kl = stats.clip_fraction = stats.explained_variance = kNaN;
@@ -511,10 +502,7 @@ IterationStats SacTrainer::iterate() {
   stats.learning_rate = config_.actor_learning_rate;
   stats.student_minibatches = updates;
   stats.teacher_minibatches = 0;
-  const auto t1 = std::chrono::steady_clock::now();
-  const double seconds = std::chrono::duration<double>(t1 - t0).count();
-  stats.steps_per_second = seconds > 0 ? double(config_.steps_per_env) * n / seconds : 0.0;
-  stats.wall_time_s = std::chrono::duration<double>(t1 - start_).count();
+  set_iteration_timing(stats, double(config_.steps_per_env) * n, t0, start_);
   return stats;
 }
 

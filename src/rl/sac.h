@@ -272,7 +272,7 @@ class SacTrainer {
   ObservationBatch observations_;
   Rng action_rng_, sample_rng_, noise_rng_;
   double update_credit_ = 0.0;
-  std::deque<EpisodeSummary> recent_;
+  RecentEpisodes recent_{config_.stats_window};
   long long total_iterations_ = 0, iteration_ = 0, env_steps_ = 0, episodes_ = 0, updates_ = 0;
   std::chrono::steady_clock::time_point start_;
 };

@@ -142,8 +142,7 @@ void PpoTrainer::collect_rollout(IterationStats& stats) {
     if (any_truncated) final_values = values_of(step.final_observations);
     buffer_.add(t, acted, actions, log_probs, out.value, step, final_values);
     for (const EpisodeSummary& episode : step.finished) {
-      recent_.push_back(episode);
-      if (static_cast<int>(recent_.size()) > config_.stats_window) recent_.pop_front();
+      recent_.add(episode);
       ++episodes_;
     }
     observations_ = std::move(step.observations);
@@ -227,19 +226,8 @@ IterationStats PpoTrainer::iterate() {
   stats.iteration = iteration_;
   stats.env_steps = env_steps_;
   stats.episodes = episodes_;
-  if (recent_.empty()) {
-    stats.episodic_return = stats.episodic_length = stats.success_rate = kNaN;
-  } else {
-    double ret = 0, len = 0, succ = 0;
-    for (const EpisodeSummary& e : recent_) ret += e.episode_return, len += e.length, succ += e.success ? 1 : 0;
-    stats.episodic_return = ret / recent_.size();
-    stats.episodic_length = len / recent_.size();
-    stats.success_rate = succ / recent_.size();
-  }
-  const auto t1 = std::chrono::steady_clock::now();
-  const double seconds = std::chrono::duration<double>(t1 - t0).count();
-  stats.steps_per_second = seconds > 0 ? double(config_.steps_per_env) * env_.num_envs() / seconds : 0.0;
-  stats.wall_time_s = std::chrono::duration<double>(t1 - start_).count();
+  recent_.summarise(stats);
+  set_iteration_timing(stats, double(config_.steps_per_env) * env_.num_envs(), t0, start_);
   return stats;
 }
 

@@ -104,7 +104,7 @@ class PpoTrainer {
   PpoBcConfig ppo_bc_;
   std::vector<std::vector<int>> bc_batches_;
   size_t next_bc_batch_ = 0;
-  std::deque<EpisodeSummary> recent_;
+  RecentEpisodes recent_{config_.stats_window};
   long long total_iterations_ = 0, iteration_ = 0, env_steps_ = 0, episodes_ = 0;
   std::chrono::steady_clock::time_point start_;
 };

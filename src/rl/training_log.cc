@@ -155,4 +155,29 @@ void TrainingLog::append(const IterationStats& stats) {
   history_.push_back(stats);
 }
 
+void RecentEpisodes::add(const EpisodeSummary& episode) {
+  episodes_.push_back(episode);
+  if (static_cast<int>(episodes_.size()) > window_) episodes_.pop_front();
+}
+
+void RecentEpisodes::summarise(IterationStats& stats) const {
+  if (episodes_.empty()) {
+    stats.episodic_return = stats.episodic_length = stats.success_rate = std::numeric_limits<double>::quiet_NaN();
+    return;
+  }
+  double ret = 0, len = 0, succ = 0;
+  for (const EpisodeSummary& e : episodes_) ret += e.episode_return, len += e.length, succ += e.success ? 1 : 0;
+  stats.episodic_return = ret / episodes_.size();
+  stats.episodic_length = len / episodes_.size();
+  stats.success_rate = succ / episodes_.size();
+}
+
+void set_iteration_timing(IterationStats& stats, double env_steps, std::chrono::steady_clock::time_point iteration_start,
+                          std::chrono::steady_clock::time_point run_start) {
+  const auto now = std::chrono::steady_clock::now();
+  const double seconds = std::chrono::duration<double>(now - iteration_start).count();
+  stats.steps_per_second = seconds > 0 ? env_steps / seconds : 0.0;
+  stats.wall_time_s = std::chrono::duration<double>(now - run_start).count();
+}
+
 }  // namespace offroad::rl

@@ -2,12 +2,15 @@
 // (return and success rate against environment steps) and a one-line terminal progress report.
 #pragma once
 
+#include <chrono>
+#include <deque>
 #include <filesystem>
 #include <limits>
 #include <string>
 #include <vector>
 
 #include "core/paths.h"
+#include "rl/vec_env.h"
 
 namespace offroad::rl {
 
@@ -44,6 +47,26 @@ struct IterationStats {
 /// Every loss and statistic NaN, the counters 0: the start of an iteration's record for an
 /// algorithm that fills in only what it has.
 IterationStats blank_iteration_stats();
+
+/// The last finished episodes of a training run, whose means every algorithm logs the same way.
+class RecentEpisodes {
+ public:
+  /// Keeps at most `window` episodes, the newest.
+  explicit RecentEpisodes(int window) : window_(window) {}
+  void add(const EpisodeSummary& episode);
+  /// stats' episodic_return, episodic_length and success_rate: the means over the kept episodes,
+  /// NaN while none has finished.
+  void summarise(IterationStats& stats) const;
+
+ private:
+  int window_;
+  std::deque<EpisodeSummary> episodes_;
+};
+
+/// stats.steps_per_second (the iteration's `env_steps` over its wall time, from `iteration_start`)
+/// and stats.wall_time_s (since `run_start`), both to now.
+void set_iteration_timing(IterationStats& stats, double env_steps, std::chrono::steady_clock::time_point iteration_start,
+                          std::chrono::steady_clock::time_point run_start);
 
 /// The CSV column names, in order.
 const std::vector<std::string>& iteration_csv_keys();
