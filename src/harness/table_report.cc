@@ -10,6 +10,13 @@
 namespace offroad {
 
 namespace {
+/// `text` as one CSV field: in double quotes, its own double quotes doubled (RFC 4180).
+std::string csv_quoted(const std::string& text) {
+  std::string out = "\"";
+  for (const char c : text) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
 std::string fixed(double v, int precision) {
   std::ostringstream os;
   os << std::fixed << std::setprecision(precision) << v;
@@ -106,11 +113,10 @@ std::string write_table_files(const nlohmann::json& table, const std::filesystem
       };
       if (!jr["categories"].contains(s)) {
         for (size_t i = 0; i < per_suite.size(); ++i) md << " - |";
+        // the metric fields empty, the error in the last column
         csv << jr["name"].get<std::string>() << "," << jr["controller"].get<std::string>() << "," << s << ","
-            // one comma short of the header (the error lands under paper_ms), as in the table.csv
-            // files already written
-            << seed_count << ",0" << std::string(metric_fields, ',') << "\"" << jr.value("error", std::string())
-            << "\"\n";
+            << seed_count << ",0" << std::string(metric_fields + 1, ',') << csv_quoted(jr.value("error", std::string()))
+            << "\n";
         continue;
       }
       const auto& m = jr["categories"][s];

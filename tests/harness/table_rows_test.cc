@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "../input_error_of.h"
 #include "../temp_dir.h"
@@ -144,18 +145,39 @@ TEST(TableReport, TheFilesAreWrittenFromTheTablesJson) {
        {{{"name", "r"}, {"label", "Row"}, {"controller", "pid"}, {"paper", {{"hybrid", {{"sr", 0.25}, {"cp", 0.5}, {"ms", 2.0}}}}},
          {"categories", {{"hybrid", cell}}}},
         {{"name", "bad"}, {"label", "Bad"}, {"controller", "x"}, {"paper", nullptr}, {"categories", nlohmann::json::object()},
-         {"error", "no such controller"}}}}};
+         {"error", "no \"such\" controller, here"}}}}};
   const std::string md = write_table_files(table, dir / "t");
   EXPECT_EQ(read_file(dir / "t.md"), md);
   EXPECT_NE(md.find("| Row | - | 0.50 [0."), std::string::npos) << md;
   EXPECT_NE(md.find("(0.25)"), std::string::npos) << md;
   EXPECT_NE(md.find("| Bad | - | - | - | - | - | - | - | - |"), std::string::npos) << md;
-  EXPECT_NE(md.find("**bad failed**: no such controller"), std::string::npos) << md;
+  EXPECT_NE(md.find("**bad failed**: no \"such\" controller, here"), std::string::npos) << md;
   EXPECT_EQ(nlohmann::json::parse(read_file(dir / "t.json")), table);
   const std::string csv = read_file(dir / "t.csv");
   EXPECT_NE(csv.find("\nr,pid,hybrid,0,2,0.5,"), std::string::npos) << csv;
   EXPECT_NE(csv.find("\nr,pid,slopes,0,0,"), std::string::npos) << csv;
-  EXPECT_NE(csv.find("\"no such controller\""), std::string::npos) << csv;
+  // a failed row's error is the last column, quoted as CSV quotes (a comma and quotes inside)
+  EXPECT_NE(csv.find(",\"no \"\"such\"\" controller, here\"\n"), std::string::npos) << csv;
+  // every line has the header's number of fields (a quoted field counted as one)
+  const auto fields = [](const std::string& line) {
+    int n = 1;
+    bool quoted = false;
+    for (const char c : line) {
+      if (c == '"') quoted = !quoted;
+      if (c == ',' && !quoted) ++n;
+    }
+    return n;
+  };
+  std::istringstream lines(csv);
+  std::string header, line;
+  std::getline(lines, header);
+  EXPECT_TRUE(header.ends_with(",error")) << header;
+  int count = 0;
+  while (std::getline(lines, line)) {
+    EXPECT_EQ(fields(line), fields(header)) << line;
+    ++count;
+  }
+  EXPECT_EQ(count, 4);  // two rows x two suites
 }
 
 }  // namespace
