@@ -3,23 +3,20 @@
 #include "learning/teacher_prior.h"
 #include "learning/training_pipeline.h"
 #include "offroad/error.h"
+#include "planning/planner_controllers.h"
 
 namespace offroad::learning {
 
-namespace {
-// MPPI-d's budget at test time (the dense planners' default, planning/): the teacher's, and a
-// dense-guided student's
-constexpr long long kTestDenseBudget = 400000;
-}  // namespace
-
 LearnedController::LearnedController(std::string method, PolicyRole role) : method_(std::move(method)), role_(role) {
-  mutable_parameters().string("checkpoint", "", {},
-                     "policy checkpoint file (empty: baselines/" + method_ + "/seed0/policy.ckpt in the data folder)");
+  mutable_parameters().string(
+      "checkpoint", "", {},
+      "policy checkpoint file (empty: baselines/" + method_ + "/seed0/policy.ckpt in the data folder)");
   if (role_ == PolicyRole::teacher) {
     mutable_parameters()
         .string("dense_guidance", "mppi", {"mppi", "reference"},
                 "the teacher's dense waypoints: MPPI-d's (the paper's) or the route's reference path (as trained)")
-        .integer("dense_budget", kTestDenseBudget, 1000, 1LL << 32, "MPPI-d model steps per plan");
+        // MPPI-d at test time plans with the dense planners' default budget
+        .integer("dense_budget", kDenseBudget, 1000, 1LL << 32, "MPPI-d model steps per plan");
   }
 }
 
@@ -41,7 +38,7 @@ void LearnedController::reset(const EpisodeContext& context) {
     inputs.dense_budget = parameters().get_integer("dense_budget");
   } else if (inputs.student_guidance == StudentGuidance::dense) {
     // the dense-guidance ablation plans MPPI-d at test time as the teacher does (its default budget)
-    inputs.dense_budget = kTestDenseBudget;
+    inputs.dense_budget = kDenseBudget;
   }
   observer_ = std::make_unique<DrivingObserver>(inputs, role_ == PolicyRole::teacher, role_ == PolicyRole::student);
   observer_->reset(context);
