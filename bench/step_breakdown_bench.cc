@@ -196,6 +196,7 @@ struct Subject {
   rl::ActorCriticConfig network;
   rl::PpoConfig ppo;
   bool tadpo = false;
+  rl::TadpoConfig tadpo_config{};
   int teacher_buffer_steps = 0;  ///< TADPO's teacher buffer (all envs)
   int num_envs = 8, threads = 2;
 };
@@ -205,6 +206,7 @@ Subject student_subject() {
   Subject s{"student (camera TADPO)", p.env, p.student_network, p.student_ppo};
   s.env.observation = DrivingObservationKind::student;
   s.tadpo = true;
+  s.tadpo_config = p.tadpo;
   s.teacher_buffer_steps = p.tadpo.teacher_steps_per_env * p.num_envs;
   s.num_envs = p.num_envs;
   s.threads = p.threads;
@@ -296,12 +298,11 @@ UpdateCount updates_per_iteration(const Subject& s) {
   u.student = double(per_epoch) * s.ppo.epochs;
   if (s.tadpo) {
     const int teacher_batches = (s.teacher_buffer_steps + s.ppo.minibatch_size - 1) / s.ppo.minibatch_size;
-    const rl::TadpoConfig tadpo;
     Rng rng(1);
     const int draws = 1000;
     long long teachers = 0;
     for (int d = 0; d < draws * s.ppo.epochs; ++d)
-      for (rl::MinibatchSource m : rl::tadpo_schedule(per_epoch, teacher_batches, tadpo.teacher_probability, rng))
+      for (rl::MinibatchSource m : rl::tadpo_schedule(per_epoch, teacher_batches, s.tadpo_config.teacher_probability, rng))
         teachers += m == rl::MinibatchSource::teacher;
     u.teacher = double(teachers) / draws;
   }
@@ -310,13 +311,13 @@ UpdateCount updates_per_iteration(const Subject& s) {
 
 // One minibatch update as PpoTrainer::update does it (loss with its backward pass, grad-norm
 // clipping, one Adam step), timed `repeats` times on minibatches of the rollout.
-Samples time_updates(rl::ActorCritic& policy, const rl::RolloutBuffer& buffer, const rl::PpoConfig& ppo,
-                     bool teacher_loss, int repeats) {
+Samples time_updates(rl::ActorCritic& policy, const rl::RolloutBuffer& buffer, const Subject& s, bool teacher_loss,
+                     int repeats) {
+  const rl::PpoConfig& ppo = s.ppo;
   nn::Adam optimizer(policy.parameters(), nn::AdamConfig{ppo.learning_rate});
   const auto normalize = [&policy](const nn::Matrix& raw) { return policy.normalize(raw); };
   Rng rng(3);
   Samples ms;
-  const rl::TadLossConfig tad;
   while (static_cast<int>(ms.count()) < repeats) {
     for (const std::vector<int>& indices : rl::shuffled_minibatches(buffer.size(), ppo.minibatch_size, rng)) {
       if (static_cast<int>(indices.size()) < ppo.minibatch_size || static_cast<int>(ms.count()) >= repeats) continue;
@@ -325,7 +326,7 @@ Samples time_updates(rl::ActorCritic& policy, const rl::RolloutBuffer& buffer, c
       if (teacher_loss) {
         // a teacher minibatch is gathered with the raw vectors normalised (trainer.cc); the rollout's
         // are normalised already, but the cost is the same
-        benchmark::DoNotOptimize(rl::tad_loss(policy, buffer.gather(indices, normalize), tad, true));
+        benchmark::DoNotOptimize(rl::tad_loss(policy, buffer.gather(indices, normalize), s.tadpo_config.loss, true));
       } else {
         benchmark::DoNotOptimize(rl::ppo_loss(policy, buffer.gather(indices), ppo.loss, true));
       }
@@ -377,8 +378,9 @@ Samples merged(const std::vector<std::unique_ptr<ProbedEnv>>& envs, Samples Prob
 }
 
 void breakdown(benchmark::State& state, const Subject& s) {
-  // 200 steps: each env passes two of MPPI-s's 10 s periodic replans, so their rate is the training's
-  const int probe_steps_per_env = 200, collection_steps_per_env = 64;
+  // 200 steps: each env passes two of MPPI-s's 10 s periodic replans, so their rate is the training's;
+  // the real collection drives as long, so both see the same phases of their episodes
+  const int probe_steps_per_env = 200, collection_steps_per_env = probe_steps_per_env;
   for (auto _ : state) {
     const auto routes = full_profile_routes();
     const rl::ObservationLayout layout = driving_layout(s.env);
@@ -444,8 +446,8 @@ void breakdown(benchmark::State& state, const Subject& s) {
 
     // 3. the update share
     const UpdateCount updates = updates_per_iteration(s);
-    const Samples ppo_update = time_updates(policy, buffer, s.ppo, false, 8);
-    const Samples tad_update = s.tadpo ? time_updates(policy, buffer, s.ppo, true, 8) : Samples{};
+    const Samples ppo_update = time_updates(policy, buffer, s, false, 8);
+    const Samples tad_update = s.tadpo ? time_updates(policy, buffer, s, true, 8) : Samples{};
 
     // the table: per-step parts as medians over the probed steps; what happens now and then (plans,
     // starts) as its median cost times how often it happens per env step
@@ -511,10 +513,12 @@ void breakdown(benchmark::State& state, const Subject& s) {
                 1e3 / total, s.threads, s.threads, 1e3 / (env_total / s.threads + policy_share + update_share));
     const double parts_collection = env_total + policy_share;
     const double unexplained = one_core.cpu_ms_per_step - parts_collection;
+    // its envs' WorldPool starts empty, so an episode that ends there mostly builds a World for the
+    // next route: a cost a long training, whose pool holds every route, hardly pays
     std::printf("  real collection, %d envs x %d steps, one core: %.2f ms/step CPU (%.2f wall); the parts but the "
-                "update %.2f, unexplained %.2f (%.0f%%)\n",
+                "update %.2f, unexplained %.2f (%.0f%%; %d episodes ended, on a cold World pool)\n",
                 s.num_envs, collection_steps_per_env, one_core.cpu_ms_per_step, one_core.wall_ms_per_step,
-                parts_collection, unexplained, 100.0 * unexplained / one_core.cpu_ms_per_step);
+                parts_collection, unexplained, 100.0 * unexplained / one_core.cpu_ms_per_step, one_core.episodes);
     std::printf("  real collection, %d threads: %.2f ms/step wall (%.0f env steps/s), %.2f CPU; with the update "
                 "share: %.0f env steps/s\n",
                 s.threads, threaded.wall_ms_per_step, 1e3 / threaded.wall_ms_per_step, threaded.cpu_ms_per_step,
