@@ -13,26 +13,16 @@
 #include "rl/trainer.h"
 #include "offroad/error.h"
 #include "rl_point_mass.h"
+#include "smooth_network.h"
 
 namespace offroad::rl {
 namespace {
 
 using nn::testing::expect_gradient;
 using nn::testing::random_matrix;
+using testing::smooth_config;
 using testing::make_point_mass_envs;
 using testing::ScriptedPointMassTeacher;
-
-ActorCriticConfig smooth_config() {
-  ActorCriticConfig c;
-  c.actor_hidden = {8};
-  c.critic_hidden = {8};
-  c.initial_log_std = -0.3;
-  c.normalize_observations = false;
-  c.encoder.convs = {{3, 3, 2}};
-  c.encoder.features = 5;
-  c.encoder.activation = nn::Activation::kTanh;  // smooth, so finite differences see no kinks
-  return c;
-}
 
 ObservationBatch random_observations(const ObservationLayout& layout, int n, Rng& rng) {
   ObservationBatch b = ObservationBatch::zeros(layout, n);

@@ -8,24 +8,14 @@
 #include "rl/losses.h"
 #include "rl/tadpo.h"
 #include "offroad/error.h"
+#include "smooth_network.h"
 
 namespace offroad::rl {
 namespace {
 
 using nn::testing::expect_gradient;
 using nn::testing::random_matrix;
-
-ActorCriticConfig small_config() {
-  ActorCriticConfig c;
-  c.actor_hidden = {8};
-  c.critic_hidden = {8};
-  c.initial_log_std = -0.3;
-  c.normalize_observations = false;
-  c.encoder.convs = {{3, 3, 2}};
-  c.encoder.features = 5;
-  c.encoder.activation = nn::Activation::kTanh;  // smooth, so finite differences see no kinks
-  return c;
-}
+using testing::smooth_config;
 
 // A minibatch whose ratios sit well inside or well outside the clip range (and whose old values
 // sit well inside or outside the value clip), so a finite-difference step never crosses a kink.
@@ -53,7 +43,7 @@ Minibatch ppo_batch(const ActorCritic& policy, int n, Rng& rng) {
 
 TEST(PpoLoss, GradientThroughTheWholeActorCriticMatchesFiniteDifferences) {
   const ObservationLayout layout{3, 2, 6, 6, 0};
-  ActorCritic policy(layout, 2, small_config(), 11);
+  ActorCritic policy(layout, 2, smooth_config(), 11);
   Rng rng(5);
   const Minibatch batch = ppo_batch(policy, 12, rng);
   PpoLossConfig config;
@@ -73,7 +63,7 @@ TEST(PpoLoss, GradientThroughTheWholeActorCriticMatchesFiniteDifferences) {
 }
 
 TEST(PpoLoss, ValueMatchesTheClippedSurrogateByHand) {
-  ActorCriticConfig c = small_config();
+  ActorCriticConfig c = smooth_config();
   ActorCritic policy({2, 0, 0, 0, 0}, 1, c, 3);
   Rng rng(9);
   Minibatch b = ppo_batch(policy, 4, rng);
@@ -99,7 +89,7 @@ TEST(PpoLoss, ValueMatchesTheClippedSurrogateByHand) {
 // A one-action policy whose mean and value are constants (zero last-layer weights), so log pi and
 // V are known in closed form.
 ActorCritic constant_policy(float mean, float value) {
-  ActorCriticConfig c = small_config();
+  ActorCriticConfig c = smooth_config();
   c.initial_log_std = 0.0;
   ActorCritic policy({2, 0, 0, 0, 0}, 1, c, 1);
   auto& actor_out = static_cast<nn::Linear&>(policy.actor().layer(policy.actor().size() - 1));
@@ -155,7 +145,7 @@ Minibatch tad_batch(const ActorCritic& policy, int n, Rng& rng, double log_rho_s
 TEST(TadLoss, PolicyGradientMatchesFiniteDifferences) {
   // No encoder, so every actor parameter influences the loss only through log pi: the finite
   // difference then sees exactly the (non-detached) policy path.
-  ActorCritic policy({4, 0, 0, 0, 0}, 2, small_config(), 21);
+  ActorCritic policy({4, 0, 0, 0, 0}, 2, smooth_config(), 21);
   Rng rng(8);
   const Minibatch batch = tad_batch(policy, 16, rng, 0.6);
   const TadLossConfig config{0.4, 0.01, 0.2};
@@ -173,7 +163,7 @@ TEST(TadLoss, PolicyGradientMatchesFiniteDifferences) {
 }
 
 TEST(TadLoss, GivesTheValueNetworkExactlyZeroGradient) {
-  ActorCritic policy({3, 2, 6, 6, 0}, 2, small_config(), 4);
+  ActorCritic policy({3, 2, 6, 6, 0}, 2, smooth_config(), 4);
   Rng rng(2);
   const Minibatch batch = tad_batch(policy, 10, rng, 0.6);
   policy.zero_grad();
@@ -191,7 +181,7 @@ TEST(TadLoss, GivesTheValueNetworkExactlyZeroGradient) {
 }
 
 TEST(TadLoss, SamplesWithNonPositiveDHatContributeNothing) {
-  ActorCritic policy({4, 0, 0, 0, 0}, 2, small_config(), 6);
+  ActorCritic policy({4, 0, 0, 0, 0}, 2, smooth_config(), 6);
   Rng rng(12);
   Minibatch batch = tad_batch(policy, 12, rng, 0.6);
   const ActorCriticOutput out = policy.forward(batch.observations.vector, batch.observations.image, nullptr);
@@ -219,7 +209,7 @@ TEST(TadLoss, SamplesWithNonPositiveDHatContributeNothing) {
 }
 
 TEST(TadLoss, GradientVanishesOnceRhoExceedsTheCap) {
-  ActorCritic policy({4, 0, 0, 0, 0}, 2, small_config(), 7);
+  ActorCritic policy({4, 0, 0, 0, 0}, 2, smooth_config(), 7);
   Rng rng(13);
   Minibatch batch = tad_batch(policy, 8, rng, 0.6);
   const ActorCriticOutput out = policy.forward(batch.observations.vector, batch.observations.image, nullptr);
@@ -272,7 +262,7 @@ TEST(TadpoSchedule, UsesPAndFallsBackToStudentMinibatches) {
 
 TEST(ActorCritic, CheckpointRoundTripReproducesOutputsAndNormalizer) {
   const ObservationLayout layout{3, 2, 6, 6, 0};
-  ActorCriticConfig config = small_config();
+  ActorCriticConfig config = smooth_config();
   config.normalize_observations = true;
   ActorCritic a(layout, 2, config, 31);
   Rng rng(4);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/random.h"
+#include "rl/policy.h"
 #include "rl/teacher_buffer.h"
 #include "rl/vec_env.h"
 
@@ -113,8 +114,9 @@ class ScriptedPointMassTeacher : public TeacherPolicy {
   double std_;
 };
 
-/// Mean return of the deterministic policy over `episodes` fixed goals.
-inline double evaluate_deterministic(const ActorCritic& policy, int episodes, uint64_t seed) {
+/// Mean return of any policy's deterministic action (PPO's mean, SAC's tanh(mean)) over `episodes`
+/// fixed goals.
+inline double evaluate_deterministic(const Policy& policy, int episodes, uint64_t seed) {
   double total = 0.0;
   for (int e = 0; e < episodes; ++e) {
     PointMassEnv env;

@@ -334,35 +334,17 @@ TEST(SacPolicy, RoundTripsThroughACheckpointAsAPolicy) {
   EXPECT_THROW(policy_from_checkpoint(reader, "missing", layout, 2, field), InputError);
 }
 
-double evaluate_sac(const SacActor& actor, int episodes, uint64_t seed) {
-  double total = 0.0;
-  for (int e = 0; e < episodes; ++e) {
-    PointMassEnv env;
-    EnvObservation obs = env.reset(derive_seed(seed, {uint64_t(e)}));
-    for (;;) {
-      ObservationBatch batch = ObservationBatch::zeros(env.layout(), 1);
-      batch.set(0, obs);
-      const nn::Matrix a = actor.act_deterministic(batch);
-      EnvStep step = env.step({a(0, 0), a(1, 0)});
-      total += step.reward;
-      if (step.terminated || step.truncated) break;
-      obs = step.observation;
-    }
-  }
-  return total / episodes;
-}
-
 // As in rl_learning_test: a return of R is R metres closed of the 1-2 m start distance (+1 on
 // arrival); standing still or random steering scores about 0.
 TEST(SacLearning, PointMassReturnRisesClearly) {
   auto envs = make_point_mass_envs(4);
   SacAgent agent(envs->layout(), 2, point_mass_network(), 0.1, 3);
-  const double initial = evaluate_sac(agent.actor, 24, 1000);
+  const double initial = testing::evaluate_deterministic(agent.actor, 24, 1000);
   SacTrainer trainer(*envs, agent, point_mass_config(4 * 50 * 30));
   const std::filesystem::path dir = std::filesystem::path(OFFROAD_TEST_TMP) / "sac";
   TrainingLog log(dir / "sac_point_mass.csv");
   while (trainer.iteration() < trainer.total_iterations()) log.append(trainer.iterate());
-  const double final_return = evaluate_sac(agent.actor, 24, 1000);
+  const double final_return = testing::evaluate_deterministic(agent.actor, 24, 1000);
   const IterationStats& last = log.history().back();
   std::printf("sac point mass: deterministic return %.3f -> %.3f, training return %.3f, success %.2f, alpha %.3f, "
               "%lld updates\n",
