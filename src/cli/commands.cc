@@ -295,10 +295,18 @@ void add_eval(CLI::App& app) {
 }
 
 void add_table(CLI::App& app) {
-  auto* cmd = app.add_subcommand("table", "Evaluate the comparison table's rows on the three test suites");
+  auto* cmd = app.add_subcommand("table", "Evaluate the comparison table's rows on its test suites");
   auto cfg = std::make_shared<TableConfig>();
   auto seed = std::make_shared<uint64_t>(0);
+  auto suites = std::make_shared<std::string>("default");
   cmd->add_option("--rows", cfg->rows, "row set or comma-separated row names (default: all)");
+  cmd->add_option("--suites", *suites,
+                  "default: the paper view (slopes, obstacles, hybrid: 8 / 8 / 15 routes) for every row and the large "
+                  "held-out view (slopes-test, obstacles-test, hybrid-test: 100 routes each) for the rows " +
+                      std::string(kDefaultLargeRows) +
+                      "; large, paper: one view for every row; all: both for every row; or comma-separated suite "
+                      "names or files")
+      ->capture_default_str();
   cmd->add_option("--rows-file", cfg->rows_file, "extra rows (format of baselines/rows.json), e.g. for plugin controllers");
   add_routes_repeats_seed_jobs(cmd, cfg->routes, cfg->repeats, *seed, cfg->jobs, "episodes per route");
   add_decision_limit_option(cmd, cfg->decision_time_limit_s);
@@ -335,6 +343,9 @@ void add_table(CLI::App& app) {
     load_plugins(*plugins);
     check_seed_span("--seed", *seed, cfg->repeats, "--repeats");
     cfg->seed = *seed;
+    const TableSuiteSelection selection = select_table_suites(*suites);
+    cfg->suites = selection.suites;
+    cfg->large_rows = selection.large_rows;
     if (!resume->empty()) {
       cfg->out_dir = resume_folder(*resume, out->count() ? cfg->out_dir.string() : "");
       cfg->resume = true;

@@ -49,6 +49,7 @@ std::string write_table_figures(const std::filesystem::path& out_dir, const std:
     }
   };
   for (size_t k = 0; k < suites.size(); ++k) {
+    if (table_suite_view(suites[k]) == "large") continue;  // 100 routes: too many panels to read
     // a suite given as a path ("my/suite.json") is named by its file's stem
     const auto file = out_dir / ("routes_" + std::filesystem::path(suites[k]).stem().string() + ".png");
     attempt(file, [&] {
@@ -70,6 +71,21 @@ std::string write_table_figures(const std::filesystem::path& out_dir, const std:
   });
   return written;
 }
+
+// on_suite[row][k]: whether the row is evaluated on config.suites[k] (a large-view suite only for
+// the rows of config.large_rows)
+std::vector<std::vector<char>> rows_on_suites(const TableConfig& config, const std::vector<TableRow>& all_rows,
+                                              const std::vector<TableRow>& rows) {
+  std::vector<std::string> large;
+  if (!config.large_rows.empty())
+    for (const TableRow& r : select_rows(all_rows, config.large_rows)) large.push_back(r.name);
+  std::vector<std::vector<char>> on(rows.size(), std::vector<char>(config.suites.size(), 1));
+  for (size_t i = 0; i < rows.size(); ++i)
+    for (size_t k = 0; k < config.suites.size(); ++k)
+      if (!config.large_rows.empty() && table_suite_view(config.suites[k]) == "large")
+        on[i][k] = std::find(large.begin(), large.end(), rows[i].name) != large.end();
+  return on;
+}
 }  // namespace
 
 std::vector<TableRow> table_rows(const TableConfig& config) { return select_rows(all_table_rows(config.rows_file), config.rows); }
@@ -86,6 +102,7 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
     throw InputError("--shard " + config.shard.name() + ": expected i/N with 0 <= i < N");
   const std::vector<TableRow> all_rows = all_table_rows(config.rows_file);
   const std::vector<TableRow> rows = select_rows(all_rows, config.rows);
+  const std::vector<std::vector<char>> on_suite = rows_on_suites(config, all_rows, rows);
   const std::filesystem::path baselines = table_baselines(config);
   std::vector<std::vector<TableRowRun>> row_runs;
   for (const auto& row : rows) row_runs.push_back(table_row_runs(row, baselines));
@@ -105,6 +122,7 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
   nlohmann::json identity = {{"kind", "table"}, {"name", name},       {"rows", identity_rows},
                              {"suites", config.suites}, {"routes", config.routes}, {"repeats", config.repeats},
                              {"seed", config.seed}, {"baselines", baselines.string()}};
+  if (!config.large_rows.empty()) identity["large_rows"] = config.large_rows;
   if (!config.shard.whole()) identity["shard"] = {{"index", config.shard.index}, {"count", config.shard.count}};
   const ProcessGroup group = process_group();
   const RunStore store(table_run_kind(), config.out_dir);
@@ -123,8 +141,8 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
   TableResult result;
   result.secondary_rank = group.rank != 0;
   size_t table_episodes = 0;
-  for (const auto& runs : row_runs)
-    for (size_t n : suite_episodes) table_episodes += n * runs.size();
+  for (size_t i = 0; i < rows.size(); ++i)
+    for (size_t k = 0; k < suite_episodes.size(); ++k) table_episodes += on_suite[i][k] ? suite_episodes[k] * row_runs[i].size() : 0;
   const Shard shard = group.size > 1 ? Shard{} : config.shard;  // under MPI, rank 0 counts the whole table
   result.episodes_expected = static_cast<int>(
       table_episodes > static_cast<size_t>(shard.index) ? (table_episodes - 1 - shard.index) / shard.count + 1 : 0);
@@ -140,12 +158,16 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
     nlohmann::json jr = {{"name", row.name}, {"label", row.label}, {"controller", row.controller},
                          {"config", row.config}, {"paper", paper_numbers(paper_tables, row.paper)}};
     if (!row.method.empty()) jr["method"] = row.method, jr["seeds"] = row.seeds, jr["folder"] = table_row_folder(row);
+    jr["suites"] = nlohmann::json::array();
+    for (size_t k = 0; k < config.suites.size(); ++k)
+      if (on_suite[row_index][k]) jr["suites"].push_back(config.suites[k]);
+    // keyed by suite name (the paper view's are its categories)
     nlohmann::json categories = nlohmann::json::object();
     std::string error;
     // the table's episode list: rows x runs (seeds) x suites x routes x repeats
     const size_t row_offset = offset;
     for (size_t v = 0; v < runs.size(); ++v)
-      for (size_t k = 0; k < config.suites.size(); ++k) offset += suite_episodes[k];
+      for (size_t k = 0; k < config.suites.size(); ++k) offset += on_suite[row_index][k] ? suite_episodes[k] : 0;
     size_t run_offset = row_offset;
     std::vector<std::vector<std::vector<EpisodeRecord>>> got(config.suites.size(),
                                                              std::vector<std::vector<EpisodeRecord>>(runs.size()));
@@ -153,6 +175,7 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
     std::vector<std::vector<char>> finished(config.suites.size(), std::vector<char>(runs.size(), 0));
     for (size_t v = 0; v < runs.size() && error.empty() && !result.partial; ++v) {
       for (size_t k = 0; k < config.suites.size() && !result.partial; ++k) {
+        if (!on_suite[row_index][k]) continue;
         const std::string& suite = config.suites[k];
         const std::string which = runs[v].seed ? "seed " + std::to_string(*runs[v].seed) + ": " : "";
         try {
@@ -197,7 +220,7 @@ TableResult run_table(const TableConfig& config, const ControllerRegistry& regis
     for (size_t k = 0; k < config.suites.size(); ++k) {
       if (category[k].empty()) continue;
       if (std::find(finished[k].begin(), finished[k].end(), 0) != finished[k].end()) continue;
-      categories[category[k]] = table_cell_json(runs, got[k]);
+      categories[config.suites[k]] = table_cell_json(runs, got[k]);
       for (const auto& run_records : got[k])
         records[k][row_index].insert(records[k][row_index].end(), run_records.begin(), run_records.end());
     }
@@ -285,10 +308,16 @@ TableResult merge_tables(const std::filesystem::path& out, const std::vector<std
     } else {
       row_runs.push_back({"", nullptr, std::nullopt});
     }
+    // the suites the row ran (all of the table's in a table from before the large view)
+    std::vector<std::string> row_suites;
+    if (auto listed = table_rows.at(i).find("suites"))
+      for (size_t k = 0; k < listed->size(); ++k) row_suites.push_back(listed->at(k).string());
     for (size_t k = 0; k < suites.size(); ++k) {
       const std::string suite = suites.at(k).string();
+      if (table_rows.at(i).find("suites") &&
+          std::find(row_suites.begin(), row_suites.end(), suite) == row_suites.end())
+        continue;
       std::vector<std::vector<EpisodeRecord>> per_run;
-      std::string category;
       bool usable = true, finished = true;
       for (const TableRowRun& run : row_runs) {
         std::vector<std::filesystem::path> runs;
@@ -309,12 +338,11 @@ TableResult merge_tables(const std::filesystem::path& out, const std::vector<std
           usable = false;
           break;
         }
-        category = r.summary["category"].get<std::string>();
         per_run.push_back(std::move(r.records));
       }
       if (!usable) break;
       if (per_run.size() != row_runs.size()) continue;
-      jr["categories"][category] = table_cell_json(row_runs, per_run);
+      jr["categories"][suite] = table_cell_json(row_runs, per_run);
       for (const auto& run_records : per_run) records[k][i].insert(records[k][i].end(), run_records.begin(), run_records.end());
     }
     json_rows.push_back(jr);

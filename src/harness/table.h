@@ -1,4 +1,5 @@
-// `offroad table`: rows (baselines/rows.json, harness/table_rows.h) x the three test suites, each
+// `offroad table`: rows (baselines/rows.json, harness/table_rows.h) x the suites of its views
+// (harness/table_suites.h: the large held-out test suites and the paper view), each
 // (row, seed, suite) an evaluation folder of the run store (harness/run_store.h) under OUT/runs/ ->
 // the report OUT/<name>.{md,json,csv} (harness/table_report.h), with the paper's numbers
 // (baselines/paper_tables.json) beside ours, and its pictures (harness/figures.h):
@@ -15,6 +16,7 @@
 #include "harness/run_files.h"
 #include "harness/stop_request.h"
 #include "harness/table_rows.h"
+#include "harness/table_suites.h"
 #include "offroad/registry.h"
 
 namespace offroad {
@@ -24,7 +26,12 @@ struct TableConfig {
   /// Optional extra rows file (format of baselines/rows.json), appended to the bundled rows; row
   /// names must stay unique across both.
   std::filesystem::path rows_file;
-  std::vector<std::string> suites = {"slopes", "obstacles", "hybrid"};
+  /// Suite names or files, in table order (select_table_suites resolves `--suites`); by default
+  /// both views, the large one for the rows of large_rows only.
+  std::vector<std::string> suites = select_table_suites("default").suites;
+  /// Row selector (select_rows, over every row of the table's rows files) of the rows evaluated on
+  /// the large view's suites; the other rows skip those suites. Empty: every row runs every suite.
+  std::string large_rows = kDefaultLargeRows;
   int repeats = 1;
   int routes = -1;
   uint64_t seed = 0;
@@ -71,10 +78,11 @@ std::vector<TableRow> table_rows(const TableConfig& config);
 /// config.baselines_dir, or the bundled baselines/ when it is empty.
 std::filesystem::path table_baselines(const TableConfig& config);
 
-/// Evaluates every selected row on every suite (a learned row once per seed: its metrics pool the
+/// Evaluates every selected row on every suite (but the large view's suites only for the rows of
+/// config.large_rows; a row's json lists its "suites") (a learned row once per seed: its metrics pool the
 /// seeds' episodes, its "seeds" entry gives each seed's means and their mean and std). A row that fails (unknown controller, an exception)
 /// is reported in the table and the other rows still run. A finished run that is not a shard then
-/// draws routes_<suite>.png per suite and learning_curves.png (from data_path("baselines")) into
+/// draws routes_<suite>.png per suite (not for the large view's suites: 100 panels each) and learning_curves.png (from data_path("baselines")) into
 /// out_dir; a picture that cannot be drawn is a warning on stderr, not a failure.
 TableResult run_table(const TableConfig& config, const ControllerRegistry& registry);
 

@@ -23,15 +23,19 @@ std::vector<DrivingRoute> routes_from_suite(const Suite& suite) {
   return out;
 }
 
+uint64_t random_terrain_seed(uint64_t seed, int k) { return derive_seed(seed, {hash_name("terrain"), uint64_t(k)}); }
+
+uint64_t random_routes_seed(uint64_t seed, int k) { return derive_seed(seed, {hash_name("routes"), uint64_t(k)}); }
+
 std::vector<DrivingRoute> random_routes(const std::string& preset, int count, int terrain_count,
                                         const RouteOptions& options, uint64_t seed) {
   if (count < 1 || terrain_count < 1) throw InputError("driving env: route and terrain counts must be positive");
   std::vector<DrivingRoute> out;
   for (int k = 0; k < terrain_count && static_cast<int>(out.size()) < count; ++k) {
-    TerrainSpec spec{preset, derive_seed(seed, {hash_name("terrain"), uint64_t(k)}), nlohmann::json::object()};
+    TerrainSpec spec{preset, random_terrain_seed(seed, k), nlohmann::json::object()};
     auto terrain = std::make_shared<const Terrain>(generate_terrain(spec));
     RoutePlanner planner(*terrain, options);
-    Rng rng(derive_seed(seed, {hash_name("routes"), uint64_t(k)}));
+    Rng rng(random_routes_seed(seed, k));
     const int share = (count - static_cast<int>(out.size()) + (terrain_count - k) - 1) / (terrain_count - k);
     for (int r = 0; r < share; ++r) {
       std::optional<Route> route = random_route(planner, rng);

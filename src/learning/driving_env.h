@@ -42,6 +42,10 @@ std::vector<DrivingRoute> routes_from_suite(const Suite& suite);
 /// `seed`); throws InputError if a terrain yields no route.
 std::vector<DrivingRoute> random_routes(const std::string& preset, int count, int terrain_count,
                                         const RouteOptions& options, uint64_t seed);
+/// The terrain seed of random_routes' terrain `k` for `seed`.
+uint64_t random_terrain_seed(uint64_t seed, int k);
+/// The seed of the stream that draws random_routes' routes on terrain `k` for `seed`.
+uint64_t random_routes_seed(uint64_t seed, int k);
 
 struct DrivingRewardConfig {
   double progress_coef = 0.2;

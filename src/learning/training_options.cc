@@ -3,6 +3,7 @@
 #include "core/run_folder.h"
 #include "learning/training_pipeline.h"
 #include "offroad/error.h"
+#include "scenario/seed_audit.h"
 #include "scenario/suite.h"
 
 namespace offroad::learning {
@@ -142,10 +143,25 @@ std::vector<DrivingRoute> profile_routes(const TrainingRoutes& r) {
   return routes;
 }
 
+SeedSource profile_seed_source(const TrainProfile& profile) {
+  const TrainingRoutes& r = profile.routes;
+  SeedSource source{"training profile " + profile.name, {}};
+  if (r.train_suite) source.uses = suite_seed_source(load_suite("train")).uses;
+  if (r.random_count > 0)
+    for (int k = 0; k < r.random_terrains; ++k)
+      source.uses.push_back({r.random_preset + "-" + std::to_string(k), r.random_preset,
+                             random_terrain_seed(r.random_seed, k), random_routes_seed(r.random_seed, k)});
+  return source;
+}
+
+std::vector<std::string> train_profile_names() { return {"quick", "full"}; }
+
 TrainProfile train_profile(const std::string& name) {
   if (name == "quick") return quick_profile();
   if (name == "full") return full_profile();
-  throw InputError("train: unknown profile \"" + name + "\" (known: quick, full)");
+  std::string known;
+  for (const auto& n : train_profile_names()) known += (known.empty() ? "" : ", ") + n;
+  throw InputError("train: unknown profile \"" + name + "\" (known: " + known + ")");
 }
 
 nlohmann::json to_json(const TrainProfile& p) {

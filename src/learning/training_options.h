@@ -15,6 +15,7 @@
 #include "rl/iql.h"
 #include "rl/sac.h"
 #include "rl/trainer.h"
+#include "scenario/seed_audit.h"
 
 namespace offroad::learning {
 
@@ -53,6 +54,13 @@ struct TrainProfile {
 /// The profile's training routes (the train suite and / or random ones); InputError if none.
 std::vector<DrivingRoute> profile_routes(const TrainingRoutes& routes);
 
+/// The seeds the profile's training routes draw from (scenario/seed_audit.h): the train suite's
+/// routes, and every terrain random_routes may use with the profile's counts, whether or not it
+/// ends up holding a route.
+SeedSource profile_seed_source(const TrainProfile& profile);
+
+/// The training profiles' names: quick, full.
+std::vector<std::string> train_profile_names();
 /// "quick" or "full"; InputError listing them otherwise.
 TrainProfile train_profile(const std::string& name);
 nlohmann::json to_json(const TrainProfile& profile);

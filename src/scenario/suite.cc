@@ -20,7 +20,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::vector<std::string> kCategories = {"slopes", "obstacles", "hybrid", "train"};
+// "validation": a suite of routes of several categories (each route keeps its own), for choosing
+// checkpoints and never for the table
+const std::vector<std::string> kCategories = {"slopes", "obstacles", "hybrid", "train", "validation"};
 
 std::string join(const std::vector<std::string>& names) {
   std::string s;
@@ -112,6 +114,7 @@ std::string quoted(const std::string& s) { return nlohmann::json(s).dump(); }
 struct TerrainChoice {
   std::string preset;
   RouteChallenge challenge = RouteChallenge::none;
+  std::string category;  // of the routes drawn on it: the entry's "category", else the suite's
 };
 
 struct SuiteSpec {
@@ -135,6 +138,31 @@ RouteChallenge challenge(const JsonField& f) {
 // A suite is found as scenarios/<name>.json, next to generator.json
 bool usable_suite_name(const std::string& name) {
   return !name.empty() && name != "generator" && name.find_first_of("/\\.") == std::string::npos;
+}
+
+// The terrain seeds a suite may use: [first_seed, first_seed + count x max_terrains_per_route),
+// counted up without wrapping past 2^64 - 1 back to terrains already used.
+uint64_t seed_span(const SuiteSpec& spec) {
+  const uint64_t seeds = static_cast<uint64_t>(spec.count) * static_cast<uint64_t>(spec.max_terrains_per_route);
+  if (spec.first_seed > std::numeric_limits<uint64_t>::max() - (seeds - 1))
+    throw InputError(spec.where + ": first seed " + std::to_string(spec.first_seed) + " + " + std::to_string(seeds) +
+                     " terrain seeds (count x max_terrains_per_route) would pass 2^64 - 1");
+  return seeds;
+}
+
+// No two suites of a spec may draw from overlapping seed ranges: a test route on a training
+// terrain (or one test suite repeating another's) would measure nothing held out.
+void check_seed_ranges(const std::vector<SuiteSpec>& suites) {
+  for (size_t a = 0; a < suites.size(); ++a)
+    for (size_t b = a + 1; b < suites.size(); ++b) {
+      const uint64_t a_last = suites[a].first_seed + (seed_span(suites[a]) - 1);
+      const uint64_t b_last = suites[b].first_seed + (seed_span(suites[b]) - 1);
+      if (suites[a].first_seed <= b_last && suites[b].first_seed <= a_last)
+        throw InputError(suites[b].where + ": terrain seeds " + std::to_string(suites[b].first_seed) + "-" +
+                         std::to_string(b_last) + " overlap those of suite \"" + suites[a].name + "\" (" +
+                         std::to_string(suites[a].first_seed) + "-" + std::to_string(a_last) +
+                         ", count x max_terrains_per_route); move its first_seed");
+    }
 }
 
 struct GeneratorSpec {
@@ -182,25 +210,23 @@ GeneratorSpec load_generator(const fs::path& file = {}) {
     if (t.size() == 0) t.fail("needs at least one terrain");
     for (size_t k = 0; k < t.size(); ++k) {
       const JsonField c = t.at(k);
-      c.expect_only({"preset", "challenge"});
-      TerrainChoice choice{c["preset"].string(), challenge(c["challenge"])};
+      c.expect_only({"preset", "challenge", "category"});
+      TerrainChoice choice{c["preset"].string(), challenge(c["challenge"]),
+                           c.find("category") ? category(c["category"]) : spec.category};
       if (std::find(presets.begin(), presets.end(), choice.preset) == presets.end())
         c["preset"].fail("unknown terrain preset \"" + choice.preset + "\" (known: " + join(presets) + ")");
       spec.terrains.push_back(choice);
     }
     g.suites.push_back(spec);
   }
+  check_seed_ranges(g.suites);
   return g;
 }
 
 Suite build_suite(const SuiteSpec& spec, const RouteOptions& base, int max_routes) {
   Suite suite{spec.name, spec.category, {}};
   const int count = max_routes >= 0 ? std::min(max_routes, spec.count) : spec.count;
-  // the seeds a suite may use, counted up without wrapping past 2^64 - 1 back to terrains already used
-  const uint64_t seeds = static_cast<uint64_t>(spec.count) * static_cast<uint64_t>(spec.max_terrains_per_route);
-  if (spec.first_seed > std::numeric_limits<uint64_t>::max() - (seeds - 1))
-    throw InputError(spec.where + ": first seed " + std::to_string(spec.first_seed) + " + " + std::to_string(seeds) +
-                     " terrain seeds (count x max_terrains_per_route) would pass 2^64 - 1");
+  seed_span(spec);
   // one fresh terrain per route; a terrain that yields no acceptable route is skipped, and the
   // next seed tried, so the result depends only on the spec
   uint64_t seed = spec.first_seed;
@@ -211,7 +237,7 @@ Suite build_suite(const SuiteSpec& spec, const RouteOptions& base, int max_route
     std::optional<Route> route;
     for (int tries = 0; tries < spec.max_terrains_per_route && !route; ++tries, ++seed) {
       const Terrain terrain = generate_terrain({choice.preset, seed, nlohmann::json::object()});
-      Rng rng(derive_seed(seed, {hash_name("route")}));
+      Rng rng(suite_route_seed(seed));
       route = random_route(RoutePlanner(terrain, options), rng);
     }
     if (!route)
@@ -220,7 +246,7 @@ Suite build_suite(const SuiteSpec& spec, const RouteOptions& base, int max_route
                        "\" terrains; relax the route options");
     // <name>-01, <name>-02, ... (at least two digits) however long the name
     route->id = spec.name + (i + 1 < 10 ? "-0" : "-") + std::to_string(i + 1);
-    route->category = spec.category;
+    route->category = choice.category;
     suite.routes.push_back(std::move(*route));
   }
   return suite;
@@ -246,6 +272,8 @@ Suite suite_from_document(const JsonDocument& doc) {
 }
 
 }  // namespace
+
+uint64_t suite_route_seed(uint64_t terrain_seed) { return derive_seed(terrain_seed, {hash_name("route")}); }
 
 std::vector<std::string> suite_names() {
   std::vector<std::string> names;

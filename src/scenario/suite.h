@@ -17,6 +17,10 @@ inline constexpr double kMaxRouteTimeLimit = 7200.0;
 /// would measure nothing but an instant success. The generator's length_m range starts here too.
 inline constexpr double kMinRouteLength = 10.0;
 
+/// The seed of the random stream that draws a generated suite's route on the terrain of
+/// `terrain_seed` (each terrain seed gets its own, so a route is fixed by its terrain seed).
+uint64_t suite_route_seed(uint64_t terrain_seed);
+
 /// Names of the suites found in data_dir()/scenarios, sorted (e.g. hybrid, obstacles, slopes, train).
 std::vector<std::string> suite_names();
 

@@ -27,16 +27,29 @@ std::string error_of(const std::function<void()>& f) {
   return "(no InputError)";
 }
 
-TEST(Suites, CommittedSuitesHaveThePapersSplit) {
-  EXPECT_EQ(suite_names(), (std::vector<std::string>{"hybrid", "obstacles", "slopes", "train"}));
-  const std::map<std::string, size_t> sizes = {{"slopes", 8}, {"obstacles", 8}, {"hybrid", 15}};
-  for (const auto& [name, n] : sizes) {
+TEST(Suites, CommittedSuitesHaveThePapersSplitAndTheLargeTestSuites) {
+  EXPECT_EQ(suite_names(), (std::vector<std::string>{"hybrid", "hybrid-test", "obstacles", "obstacles-test", "slopes",
+                                                     "slopes-test", "train", "validation"}));
+  // the paper view, and the held-out test suites that give the table's headline cells
+  const std::map<std::string, std::pair<std::string, size_t>> sizes = {
+      {"slopes", {"slopes", 8}},          {"obstacles", {"obstacles", 8}},          {"hybrid", {"hybrid", 15}},
+      {"slopes-test", {"slopes", 100}}, {"obstacles-test", {"obstacles", 100}}, {"hybrid-test", {"hybrid", 100}}};
+  for (const auto& [name, expected] : sizes) {
     const Suite s = load_suite(name);
-    EXPECT_EQ(s.routes.size(), n) << name;
-    EXPECT_EQ(s.category, name);
-    for (const auto& r : s.routes) EXPECT_EQ(r.category, name);
+    EXPECT_EQ(s.routes.size(), expected.second) << name;
+    EXPECT_EQ(s.category, expected.first);
+    for (const auto& r : s.routes) EXPECT_EQ(r.category, expected.first);
   }
   EXPECT_GE(load_suite("train").routes.size(), 50u);
+  // validation: 20 routes of each category, in turn, each route keeping its own category
+  const Suite validation = load_suite("validation");
+  EXPECT_EQ(validation.category, "validation");
+  ASSERT_EQ(validation.routes.size(), 60u);
+  const std::vector<std::string> order = {"slopes", "obstacles", "hybrid"};
+  for (size_t i = 0; i < validation.routes.size(); ++i) {
+    EXPECT_EQ(validation.routes[i].category, order[i % 3]) << validation.routes[i].id;
+    EXPECT_EQ(validation.routes[i].terrain.preset, order[i % 3]) << validation.routes[i].id;
+  }
 }
 
 TEST(Suites, EveryCommittedRouteIsFeasibleOnItsRegeneratedTerrain) {
@@ -64,7 +77,10 @@ TEST(Suites, EveryCommittedRouteIsFeasibleOnItsRegeneratedTerrain) {
 }
 
 TEST(Suites, TestRoutesCannotBeDrivenStraightAtTheGoal) {
-  for (const Route& r : load_suite("obstacles").routes) {
+  std::vector<Route> obstacles = load_suite("obstacles").routes, slopes = load_suite("slopes").routes;
+  for (const Route& r : load_suite("obstacles-test").routes) obstacles.push_back(r);
+  for (const Route& r : load_suite("slopes-test").routes) slopes.push_back(r);
+  for (const Route& r : obstacles) {
     const Terrain terrain = generate_terrain(r.terrain);
     const TraversabilityMap map(terrain, {});
     EXPECT_TRUE(segment_hits_obstacle(map, r.start.position(), r.goal, 1.0)) << r.id;
@@ -72,7 +88,7 @@ TEST(Suites, TestRoutesCannotBeDrivenStraightAtTheGoal) {
     for (const auto& p : r.reference_path) nearest = std::min(nearest, terrain.obstacle_distance(p.x, p.y));
     EXPECT_LT(nearest, 15.0) << r.id;
   }
-  for (const Route& r : load_suite("slopes").routes) {
+  for (const Route& r : slopes) {
     const Terrain terrain = generate_terrain(r.terrain);
     EXPECT_GE(segment_steep_length(TraversabilityMap(terrain, {}), r.start.position(), r.goal), 6.0) << r.id;
   }
@@ -94,18 +110,55 @@ TEST(Suites, TrainingTerrainsAreHeldOutFromTestTerrains) {
   EXPECT_EQ(presets.size(), 4u);
 }
 
+// The generator spec with the large suites cut to their first `keep` routes (their seed ranges only
+// shrink, so the spec stays valid), written into `dir`.
+fs::path spec_with_short_large_suites(const fs::path& dir, int keep) {
+  nlohmann::json spec = nlohmann::json::parse(read_file(data_path("scenarios/generator.json")));
+  for (auto& s : spec["suites"])
+    if (s["count"].get<int>() > 50) s["count"] = keep;
+  const fs::path file = dir / "generator.json";
+  write_file_atomic(file, spec.dump(2));
+  return file;
+}
+
 TEST(Suites, RegenerationReproducesTheCommittedFiles) {
+  // every route of the paper view and the training suite, and the first routes of each large one
+  // (the whole of them takes ~30 s; `offroad scenarios generate --in-place` rewrites them all)
   const fs::path out = fs::path(OFFROAD_TEST_TMP) / "regenerated_scenarios";
   fs::remove_all(out);
-  const auto files = generate_suites(out);
+  fs::create_directories(out);
+  const int keep = 3;
+  const auto files = generate_suites(out, spec_with_short_large_suites(out, keep));
   ASSERT_EQ(files.size(), suite_names().size());
-  for (const auto& file : files)
-    EXPECT_EQ(read_file(file), read_file(data_path("scenarios/" + file.filename().string()))) << file;
+  for (const auto& file : files) {
+    const std::string name = file.stem().string();
+    Suite committed = load_suite(name);
+    if (committed.routes.size() > 50) committed.routes.resize(keep);
+    // the "generator" field names the spec it was made from, so the suites are compared as rendered
+    EXPECT_EQ(suite_to_json(load_suite(file.string())), suite_to_json(committed)) << file;
+  }
   Suite train = load_suite("train");
   train.routes.resize(6);
   EXPECT_EQ(suite_to_json(generate_suite("train", 6)), suite_to_json(train));
   for (const auto& name : suite_names())
     EXPECT_EQ(suite_to_json(load_suite(name)), read_file(data_path("scenarios/" + name + ".json"))) << name;
+}
+
+TEST(Suites, TheGeneratorRefusesSuitesWhoseSeedRangesOverlap) {
+  const fs::path dir = fs::path(OFFROAD_TEST_TMP) / "overlapping_spec";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  nlohmann::json spec = nlohmann::json::parse(read_file(data_path("scenarios/generator.json")));
+  // hybrid-test may use 30000-31999 (100 routes x 20 terrains); a new suite at 31990 would meet it
+  spec["suites"].push_back({{"name", "extra"}, {"category", "hybrid"}, {"count", 1}, {"first_seed", 31990},
+                            {"terrains", {{{"preset", "hybrid"}, {"challenge", "any"}}}}});
+  write_file_atomic(dir / "generator.json", spec.dump(2));
+  const std::string error = error_of([&] { generate_suites(dir, dir / "generator.json"); });
+  EXPECT_NE(error.find("terrain seeds 31990-32009 overlap those of suite \"hybrid-test\" (30000-31999"),
+            std::string::npos)
+      << error;
+  EXPECT_NE(error.find("suites[" + std::to_string(spec["suites"].size() - 1) + "]"), std::string::npos) << error;
+  EXPECT_FALSE(fs::exists(dir / "hybrid.json"));  // refused before anything was written
 }
 
 class MalformedSuite : public ::testing::Test {
