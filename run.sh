@@ -3,7 +3,10 @@
 #   ./run.sh build            install missing Debian packages, configure and build everything into build/
 #   ./run.sh test             build everything, then the whole test suite (ctest)
 #   ./run.sh table [ARGS...]  build the CLI only, then the main job: the comparison table on the bundled
-#                             suites, into out/table/ (git ignores it; --out results/ refreshes the committed one)
+#                             suites, into out/table/ (git ignores it; --out results/ refreshes the committed one):
+#                             by default (--suites default) the paper view for every row and the large held-out
+#                             view for pid, tadpo, dagger and ppo (~32 min on 2 cores); the rest of the large
+#                             view: ./run.sh table --suites large --out out/table-large (~75 min; docs/metrics.md)
 #   ./run.sh offroad ARGS...  build the CLI only, then run it with ARGS
 # OFFROAD_WERROR=ON (set by .ci/run) makes every compiler warning an error.
 set -euo pipefail
