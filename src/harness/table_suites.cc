@@ -9,9 +9,10 @@ namespace offroad {
 
 const std::vector<TableSuiteView>& table_suite_views() {
   static const std::vector<TableSuiteView> views = {
-      {"large", "Headline: the held-out test suites (100 routes per category)",
+      {"large", "Headline: the large held-out test suites (100 routes each, unless --routes cut them)",
        {"slopes-test", "obstacles-test", "hybrid-test"}},
-      {"paper", "Paper view: the paper-sized suites (8 / 8 / 15 routes), the paper's numbers in parentheses",
+      {"paper", "Paper view: the paper-sized suites (8 / 8 / 15 routes, unless --routes cut them), the paper's numbers in "
+                "parentheses",
        {"slopes", "obstacles", "hybrid"}}};
   return views;
 }
