@@ -527,7 +527,7 @@ Renderer::Renderer(const mjModel* model, int max_width, int max_height) : impl_(
 
   mjv_defaultOption(&r.observation_option);
   for (int g = 0; g < mjNGROUP; ++g) {
-    r.observation_option.geomgroup[g] = g == 0;
+    r.observation_option.geomgroup[g] = g == kObservationGeomGroup;
     r.observation_option.sitegroup[g] = 0;
     r.observation_option.jointgroup[g] = 0;
     r.observation_option.tendongroup[g] = 0;

@@ -15,6 +15,10 @@
 
 namespace offroad {
 
+/// The one geom group the observation frames (depth and rgb) draw: the terrain's visual heightfield
+/// and the obstacles; the vehicle's own visuals (group 2) and collision-only geoms (3) are not drawn.
+inline constexpr int kObservationGeomGroup = 0;
+
 struct CameraOptions {
   int width = 64;
   int height = 64;
