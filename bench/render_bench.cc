@@ -24,6 +24,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/random.h"
+#include "render/depth_raycast.h"
 #include "render/renderer.h"
 #include "render/video.h"
 
@@ -193,6 +194,21 @@ void BM_Depth64(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_Depth64)->Unit(benchmark::kMillisecond)->MinTime(2.0)->MeasureProcessCPUTime();
+
+// The same frames by CPU ray casting (render/depth_raycast.h), which replaces BM_Depth64 as the
+// observations' depth source; one thread, no GL.
+void BM_Depth64Raycast(benchmark::State& state) {
+  BenchWorld& w = world();
+  const DepthRaycaster caster(w.model);
+  int i = 0;
+  for (auto _ : state) {
+    w.place(i++);
+    Image depth = caster.depth(w.data, 64, 64);
+    benchmark::DoNotOptimize(depth.data.data());
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_Depth64Raycast)->Unit(benchmark::kMillisecond)->MinTime(2.0)->MeasureProcessCPUTime();
 
 void BM_Rgb64(benchmark::State& state) {
   BenchWorld& w = world();

@@ -7,7 +7,8 @@
 //
 // How it measures without timing hooks in the library: a ProbedEnv redoes DrivingEnv's reset() and
 // step() (learning/driving_env.cc) from the same public calls - World::step, World::observe,
-// Renderer::depth (what ObservationStage::observe does, split in its two calls), DrivingObserver::
+// the depth frame (what ObservationStage::observe does, split in its two calls: the ray cast, the
+// training's source, timed with the OSMesa reference frame of the same state beside it), DrivingObserver::
 // assemble - and times each call; the profile's 8 envs are stepped in turn on one thread, as a
 // ThreadedVecEnv's worker steps its share. The planners run inside assemble(): a step whose guidance
 // changed replanned, and its assemble() time above the median of the steps that did not is the plan.
@@ -37,6 +38,7 @@
 #include "learning/policy_checkpoint.h"
 #include "learning/training_options.h"
 #include "nn/optim.h"
+#include "render/depth_raycast.h"
 #include "render/renderer.h"
 #include "rl/actor_critic.h"
 #include "rl/losses.h"
@@ -106,7 +108,7 @@ class ProbedEnv {
         observer_(config.inputs, teacher_, !teacher_, std::move(grids)),
         spec_(observer_.spec()) {}
 
-  Samples physics, observe, depth, assemble_plain, assemble_replan, start_build, start_cold, start_warm;
+  Samples physics, observe, depth, depth_opengl, assemble_plain, assemble_replan, start_build, start_cold, start_warm;
 
   rl::EnvObservation reset(uint64_t seed) {
     const CpuTimer t0;
@@ -152,16 +154,21 @@ class ProbedEnv {
     Observation obs = world.observe(spec_);
     if (timed) observe.add(t.ms());
     if (spec_.depth) {
-      // as ObservationStage: a Renderer per World (its GL objects cached per thread), made at the
-      // episode's first frame
+      // as ObservationStage: a ray caster and a Renderer per World (its GL objects cached per
+      // thread), made at the episode's first frame; the observation is the configured source's
       if (!renderer_ || renderer_serial_ != world.serial()) {
         renderer_.reset();
         renderer_ = std::make_unique<Renderer>(world.model(), spec_.camera_width, spec_.camera_height);
+        raycaster_ = std::make_unique<DepthRaycaster>(world.model());
         renderer_serial_ = world.serial();
       }
       t = CpuTimer();
-      obs.depth = renderer_->depth(world.data(), spec_.camera_width, spec_.camera_height);
+      Image opengl = renderer_->depth(world.data(), spec_.camera_width, spec_.camera_height);
+      if (timed) depth_opengl.add(t.ms());
+      t = CpuTimer();
+      Image raycast = raycaster_->depth(world.data(), spec_.camera_width, spec_.camera_height);
       if (timed) depth.add(t.ms());
+      obs.depth = std::move(world.options().depth_source == DepthSource::raycast ? raycast : opengl);
     }
     const std::vector<Vec2> before = teacher_ ? observer_.dense_guidance() : observer_.sparse_waypoints();
     t = CpuTimer();
@@ -185,6 +192,7 @@ class ProbedEnv {
   WorldPool pool_;
   EpisodeCore core_;
   std::unique_ptr<Renderer> renderer_;
+  std::unique_ptr<DepthRaycaster> raycaster_;
   uint64_t renderer_serial_ = 0;
   int route_index_ = -1;
 };
@@ -452,6 +460,7 @@ void breakdown(benchmark::State& state, const Subject& s) {
     // the table: per-step parts as medians over the probed steps; what happens now and then (plans,
     // starts) as its median cost times how often it happens per env step
     const Samples physics = merged(probes, &ProbedEnv::physics), depth = merged(probes, &ProbedEnv::depth),
+                  depth_opengl = merged(probes, &ProbedEnv::depth_opengl),
                   observe = merged(probes, &ProbedEnv::observe), replans = merged(probes, &ProbedEnv::assemble_replan),
                   starts_warm = merged(probes, &ProbedEnv::start_warm), starts_cold = merged(probes, &ProbedEnv::start_cold),
                   builds = merged(probes, &ProbedEnv::start_build);
@@ -473,7 +482,7 @@ void breakdown(benchmark::State& state, const Subject& s) {
     char what[200];
     std::vector<Row> rows;
     rows.push_back({"physics (World::step, 20 substeps)", physics.median(), true});
-    if (student) rows.push_back({"depth frame (Renderer::depth, 64x64)", depth.median(), true});
+    if (student) rows.push_back({"depth frame (DepthRaycaster::depth, 64x64)", depth.median(), true});
     rows.push_back({student ? "observation: World::observe (state)" : "observation: World::observe (state, height patch)",
                     observe.median(), true});
     rows.push_back({"observation: DrivingObserver::assemble (vectors, frame stack)", plain, true});
@@ -527,11 +536,15 @@ void breakdown(benchmark::State& state, const Subject& s) {
                 "a start on a new route %.0f ms (its World build %.0f ms)\n",
                 s.num_envs, probes[0]->physics.median(), probes[0]->depth.median(), alone.physics.median(),
                 alone.depth.median(), starts_cold.median(), builds.median());
+    if (student)
+      std::printf("  the OSMesa reference frame (Renderer::depth) of the same steps: %.3f ms; the ray cast %.3f ms\n",
+                  depth_opengl.median(), depth.median());
     std::fflush(stdout);
 
     state.counters["total_ms"] = total;
     state.counters["physics_ms"] = physics.median();
     state.counters["depth_ms"] = depth.median();
+    state.counters["depth_opengl_ms"] = depth_opengl.median();
     state.counters["observation_ms"] = observe.median() + plain;
     state.counters["planner_ms"] = plan_total / steps;
     state.counters["starts_ms"] = starts_warm.median() * episode_rate;

@@ -14,6 +14,7 @@
 
 namespace offroad {
 
+class DepthRaycaster;
 class Renderer;
 
 class ObservationStage {
@@ -24,10 +25,13 @@ class ObservationStage {
   ObservationStage& operator=(const ObservationStage&) = delete;
 
   /// world.observe(spec) plus the depth and rgb images the spec asks for, at its camera size.
+  /// The depth frame comes from the source world.options().depth_source names: a DepthRaycaster
+  /// (no GL) or the OSMesa Renderer; rgb always from the Renderer.
   /// Thread-safe; the images come from a Renderer of the calling thread, since a Renderer is bound
   /// to its thread (its GL objects come from that thread's cache, so a terrain the thread rendered
-  /// before costs no upload). It is made on a thread's first camera observation of a World and kept
-  /// while that thread observes the same World (World::serial) at the same size.
+  /// before costs no upload). Renderer and ray caster are made on a thread's first observation of a
+  /// World that needs them and kept while that thread observes the same World (World::serial) at
+  /// the same size.
   Observation observe(const World& world, const ObservationSpec& spec);
 
  private:
@@ -35,8 +39,10 @@ class ObservationStage {
     uint64_t world_serial = 0;
     int width = 0, height = 0;
     std::unique_ptr<Renderer> renderer;
+    std::unique_ptr<DepthRaycaster> raycaster;
   };
-  Renderer& renderer(const World& world, int width, int height);
+  // The calling thread's slot, emptied when it was bound to another World or size.
+  ThreadRenderer& slot(const World& world, int width, int height);
 
   std::mutex mutex_;
   std::map<std::thread::id, ThreadRenderer> renderers_;

@@ -49,6 +49,7 @@ nlohmann::json episode_options_json(const EpisodeOptions& options) {
           {"rollover_angle", w.rollover_angle},
           {"damage_speed", w.damage_speed},
           {"visual_hfield_stride", w.visual_hfield_stride},
+          {"depth_source", depth_source_name(w.depth_source)},
           {"vehicle", vehicle},
           {"decision_time_limit_s", options.decision_time_limit_s}};
 }

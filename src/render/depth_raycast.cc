@@ -64,11 +64,14 @@ struct PixelRays {
   double near = 0, far = 0;
   int width = 0, height = 0;
 
-  // The ray through the centre of pixel (row from the top, col from the left); its component along
-  // the optical axis is 1, so the ray parameter is the depth.
+  // The image-plane offsets at unit depth of the centre of column `col` (from the left) and row `row`
+  // (from the top).
+  double offset_x(int col) const { return (2.0 * (col + 0.5) / width - 1.0) * tan_x; }
+  double offset_y(int row) const { return (1.0 - 2.0 * (row + 0.5) / height) * tan_y; }
+  // The ray through the centre of pixel (row, col); its component along the optical axis is 1, so
+  // the ray parameter is the depth.
   Vec3 direction(int row, int col) const {
-    const double sx = (2.0 * (col + 0.5) / width - 1.0) * tan_x;
-    const double sy = (1.0 - 2.0 * (row + 0.5) / height) * tan_y;
+    const double sx = offset_x(col), sy = offset_y(row);
     return {forward.x + sx * right.x + sy * up.x, forward.y + sx * right.y + sy * up.y,
             forward.z + sx * right.z + sy * up.z};
   }
@@ -138,86 +141,114 @@ double hit_cell(const float* data, double scale_z, int ncol, int row, int col, c
   return best;
 }
 
-// Walks the cells of a grid with square cells of side `cell` (grid units) that the ray o + t d
-// crosses for t in [t0, t1], nearest first, calling visit(row, col, t_in, t_out) until it returns
-// a finite parameter, which is returned (infinity when none does).
+// A ray o + t d in a heightfield's grid space (grid units across, metres up), with the reciprocals of
+// its horizontal direction (infinite along an axis it does not move on).
+struct GridRay {
+  Vec3 o, d;
+  double inv_x, inv_y;
+};
+
+// Walks the cells of a grid with square cells of side `cell` (grid units, origin at the grid's
+// corner `corner_x`, `corner_y`) that the ray crosses for t in [t0, t1], nearest first, calling
+// visit(row, col, t_in, t_out) until it returns a finite parameter, which is returned (infinity
+// when none does).
 template <class Visit>
-double walk_grid(int rows, int cols, double cell, const Vec3& o, const Vec3& d, double t0, double t1,
-                 Visit&& visit) {
-  int col = std::clamp(static_cast<int>(std::floor((o.x + t0 * d.x) / cell)), 0, cols - 1);
-  int row = std::clamp(static_cast<int>(std::floor((o.y + t0 * d.y) / cell)), 0, rows - 1);
-  const int step_col = d.x > 0 ? 1 : -1, step_row = d.y > 0 ? 1 : -1;
+double walk_grid(int rows, int cols, double cell, double corner_x, double corner_y, const GridRay& r, double t0,
+                 double t1, Visit&& visit) {
   const double inf = std::numeric_limits<double>::infinity();
-  const double delta_col = d.x != 0 ? cell / std::abs(d.x) : inf;
-  const double delta_row = d.y != 0 ? cell / std::abs(d.y) : inf;
-  double next_col = d.x != 0 ? ((col + (d.x > 0)) * cell - o.x) / d.x : inf;
-  double next_row = d.y != 0 ? ((row + (d.y > 0)) * cell - o.y) / d.y : inf;
+  const double ox = r.o.x - corner_x, oy = r.o.y - corner_y;
+  // truncation is the floor wherever the clamp keeps it (the entry point is on the grid, to rounding)
+  int col = std::clamp(static_cast<int>((ox + t0 * r.d.x) / cell), 0, cols - 1);
+  int row = std::clamp(static_cast<int>((oy + t0 * r.d.y) / cell), 0, rows - 1);
+  const int step_col = r.d.x > 0 ? 1 : -1, step_row = r.d.y > 0 ? 1 : -1;
+  const double delta_col = r.d.x != 0 ? cell * std::abs(r.inv_x) : inf;
+  const double delta_row = r.d.y != 0 ? cell * std::abs(r.inv_y) : inf;
+  double next_col = r.d.x != 0 ? ((col + (r.d.x > 0)) * cell - ox) * r.inv_x : inf;
+  double next_row = r.d.y != 0 ? ((row + (r.d.y > 0)) * cell - oy) * r.inv_y : inf;
   double t = t0;
-  while (t <= t1) {
-    const double t_out = std::min({next_col, next_row, t1});
+  for (;;) {
+    const double t_out = std::min(std::min(next_col, next_row), t1);
     const double hit = visit(row, col, t, t_out);
-    if (hit < inf) return hit;
+    if (hit < inf || t_out >= t1) return hit;
     if (next_col < next_row) {
       col += step_col;
       t = next_col;
       next_col += delta_col;
-      if (col < 0 || col >= cols) break;
+      if (col < 0 || col >= cols) return inf;
     } else {
       row += step_row;
       t = next_row;
       next_row += delta_row;
-      if (row < 0 || row >= rows) break;
+      if (row < 0 || row >= rows) return inf;
     }
-    if (t >= t1) break;
   }
-  return inf;
 }
 
-// The nearest front-face hit of the ray eye + t dir (world frame, t in [near, far]) on a heightfield.
-double hit_heightfield(const mjModel* m, const mjData* d, const DepthRaycaster::Heightfield& f, const Vec3& eye,
-                       const Vec3& dir, double near, double far) {
-  const double inf = std::numeric_limits<double>::infinity();
+// A heightfield geom in one frame: the camera's eye and axes in its grid space.
+struct FieldView {
+  const DepthRaycaster::Heightfield* field;
+  const float* data;
+  double scale_z;
+  Vec3 eye, right, up, forward;
+};
+
+FieldView field_view(const mjModel* m, const mjData* d, const DepthRaycaster::Heightfield& f, const PixelRays& rays) {
   const mjtNum* pos = d->geom_xpos + 3 * f.geom;
   const mjtNum* mat = d->geom_xmat + 9 * f.geom;
   const mjtNum* size = m->hfield_size + 4 * f.hfield;
   // local frame, then grid units across: x = -size_x at column 0, +size_x at column ncol - 1
-  const Vec3 local_eye = to_local(mat, {eye.x - pos[0], eye.y - pos[1], eye.z - pos[2]});
-  const Vec3 local_dir = to_local(mat, dir);
   const double gx = (f.ncol - 1) / (2.0 * size[0]), gy = (f.nrow - 1) / (2.0 * size[1]);
-  const Vec3 o{(local_eye.x + size[0]) * gx, (local_eye.y + size[1]) * gy, local_eye.z};
-  const Vec3 v{local_dir.x * gx, local_dir.y * gy, local_dir.z};
+  auto grid = [&](const Vec3& v) {
+    const Vec3 l = to_local(mat, v);
+    return Vec3{l.x * gx, l.y * gy, l.z};
+  };
+  FieldView view{&f, m->hfield_data + m->hfield_adr[f.hfield], size[2], {}, grid(rays.right), grid(rays.up),
+                 grid(rays.forward)};
+  const Vec3 e = to_local(mat, {rays.eye.x - pos[0], rays.eye.y - pos[1], rays.eye.z - pos[2]});
+  view.eye = {(e.x + size[0]) * gx, (e.y + size[1]) * gy, e.z};
+  return view;
+}
+
+// The nearest front-face hit of the ray with image-plane offsets (sx, sy), t in [near, far].
+double hit_heightfield(const FieldView& view, double sx, double sy, double near, double far) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const DepthRaycaster::Heightfield& f = *view.field;
+  GridRay r;
+  r.o = view.eye;
+  r.d = {view.forward.x + sx * view.right.x + sy * view.up.x, view.forward.y + sx * view.right.y + sy * view.up.y,
+         view.forward.z + sx * view.right.z + sy * view.up.z};
+  r.inv_x = 1.0 / r.d.x;
+  r.inv_y = 1.0 / r.d.y;
+  const double inv_z = 1.0 / r.d.z;
   // clip to the box of the surface
   double t0 = near, t1 = far;
-  const double box_lo[3] = {0, 0, f.min_height}, box_hi[3] = {double(f.ncol - 1), double(f.nrow - 1), f.max_height};
-  const double origin[3] = {o.x, o.y, o.z}, step[3] = {v.x, v.y, v.z};
-  for (int k = 0; k < 3; ++k) {
-    if (step[k] == 0) {
-      if (origin[k] < box_lo[k] || origin[k] > box_hi[k]) return inf;
-      continue;
+  auto slab = [&](double origin, double step, double inv, double lo, double hi) {
+    if (step == 0) {
+      if (origin < lo || origin > hi) t1 = -inf;
+      return;
     }
-    double a = (box_lo[k] - origin[k]) / step[k], b = (box_hi[k] - origin[k]) / step[k];
+    double a = (lo - origin) * inv, b = (hi - origin) * inv;
     if (a > b) std::swap(a, b);
     t0 = std::max(t0, a);
     t1 = std::min(t1, b);
-  }
-  if (t0 > t1) return inf;
-  const float* data = m->hfield_data + m->hfield_adr[f.hfield];
-  const double scale_z = size[2];
+  };
+  slab(r.o.x, r.d.x, r.inv_x, 0, f.ncol - 1);
+  slab(r.o.y, r.d.y, r.inv_y, 0, f.nrow - 1);
+  slab(r.o.z, r.d.z, inv_z, f.min_height, f.max_height);
+  if (!(t0 <= t1)) return inf;
   const int cell_rows = f.nrow - 1, cell_cols = f.ncol - 1;
+  constexpr int kBlock = DepthRaycaster::kBlock;
   // the lowest point of the ray over [a, b]
-  auto ray_low = [&](double a, double b) { return std::min(o.z + a * v.z, o.z + b * v.z); };
-  return walk_grid(f.block_rows, f.block_cols, DepthRaycaster::kBlock, o, v, t0, t1,
-                   [&](int brow, int bcol, double a, double b) {
+  auto ray_low = [&](double a, double b) { return r.o.z + (r.d.z < 0 ? b : a) * r.d.z; };
+  return walk_grid(f.block_rows, f.block_cols, kBlock, 0, 0, r, t0, t1, [&](int brow, int bcol, double a, double b) {
     if (ray_low(a, b) > f.block_max[static_cast<size_t>(brow) * f.block_cols + bcol]) return inf;
     // the cells of this block, as a grid of its own
-    const int row0 = brow * DepthRaycaster::kBlock, col0 = bcol * DepthRaycaster::kBlock;
-    const int rows = std::min(DepthRaycaster::kBlock, cell_rows - row0);
-    const int cols = std::min(DepthRaycaster::kBlock, cell_cols - col0);
-    const Vec3 ob{o.x - col0, o.y - row0, o.z};
-    return walk_grid(rows, cols, 1.0, ob, v, a, b, [&](int r, int c, double ta, double tb) {
-      const int row = row0 + r, col = col0 + c;
+    const int row0 = brow * kBlock, col0 = bcol * kBlock;
+    const int rows = std::min(kBlock, cell_rows - row0), cols = std::min(kBlock, cell_cols - col0);
+    return walk_grid(rows, cols, 1.0, col0, row0, r, a, b, [&](int rr, int cc, double ta, double tb) {
+      const int row = row0 + rr, col = col0 + cc;
       if (ray_low(ta, tb) > f.cell_max[static_cast<size_t>(row) * cell_cols + col]) return inf;
-      return hit_cell(data, scale_z, f.ncol, row, col, o, v, ta, tb);
+      return hit_cell(view.data, view.scale_z, f.ncol, row, col, r.o, r.d, ta, tb);
     });
   });
 }
@@ -296,13 +327,15 @@ Image DepthRaycaster::depth(const mjData* data, int width, int height, const std
   image.data.assign(static_cast<size_t>(width) * height, static_cast<float>(rays.far));
   std::vector<double> best(image.data.size(), rays.far);
 
-  for (const Heightfield& f : heightfields_)
+  for (const Heightfield& f : heightfields_) {
+    const FieldView view = field_view(model_, data, f, rays);
     for (int row = 0; row < height; ++row)
       for (int col = 0; col < width; ++col) {
         double& b = best[static_cast<size_t>(row) * width + col];
-        const double t = hit_heightfield(model_, data, f, rays.eye, rays.direction(row, col), rays.near, b);
+        const double t = hit_heightfield(view, rays.offset_x(col), rays.offset_y(row), rays.near, b);
         if (t < b) b = t;
       }
+  }
 
   const mjtNum eye[3] = {rays.eye.x, rays.eye.y, rays.eye.z};
   for (int g : primitives_) {

@@ -45,7 +45,7 @@ class DepthRaycaster {
     float min_height = 0, max_height = 0;
   };
   /// Cells per side of a traversal block.
-  static constexpr int kBlock = 8;
+  static constexpr int kBlock = 4;
 
  private:
   void bound_heightfield(Heightfield& field) const;

@@ -19,6 +19,18 @@
 
 namespace offroad {
 
+/// Where the onboard camera's depth frames come from (the observation stage's one switch, so
+/// evaluation and training observe alike): an exact CPU ray cast of what the OSMesa frame draws
+/// (src/render/depth_raycast.h; its measured difference in docs/rendering.md), or the OSMesa frame
+/// itself, the reference (and what the checkpoints bundled before the ray cast were trained on).
+/// Colour frames and videos are always OSMesa's.
+enum class DepthSource { raycast, opengl };
+
+/// "raycast" or "opengl", as run records and the CLI spell them.
+inline const char* depth_source_name(DepthSource source) {
+  return source == DepthSource::raycast ? "raycast" : "opengl";
+}
+
 struct WorldOptions {
   double control_dt = 0.1;          ///< seconds per control step (10 Hz)
   double physics_dt = 0.005;        ///< MuJoCo timestep; control_dt must be a multiple
@@ -29,6 +41,8 @@ struct WorldOptions {
   /// The visual heightfield (what cameras draw) samples the terrain every this many cells, so
   /// rendering draws fewer triangles; collisions always use the full-resolution heightfield.
   int visual_hfield_stride = 2;
+  /// How camera observations of this world render depth (see DepthSource).
+  DepthSource depth_source = DepthSource::raycast;
   /// MJCF text used instead of models/vehicle.xml when non-empty (tests, vehicle variants).
   std::string vehicle_mjcf;
 };
