@@ -180,18 +180,24 @@ void save_snapshots(Renderer& renderer, BenchWorld& w) {
   cv::imwrite((dir / "depth64.png").string(), big);
 }
 
+// Times one 64 x 64 depth frame per iteration from `depth(data)`, the vehicle moving along its loop.
+template <class Depth>
+void time_depth_frames(benchmark::State& state, BenchWorld& w, Depth&& depth) {
+  int i = 0;
+  for (auto _ : state) {
+    w.place(i++);
+    Image image = depth(w.data);
+    benchmark::DoNotOptimize(image.data.data());
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+
 void BM_Depth64(benchmark::State& state) {
   BenchWorld& w = world();
   Renderer renderer(w.model, 640, 360);
   save_snapshots(renderer, w);
   state.SetLabel(render_backend());
-  int i = 0;
-  for (auto _ : state) {
-    w.place(i++);
-    Image depth = renderer.depth(w.data, 64, 64);
-    benchmark::DoNotOptimize(depth.data.data());
-  }
-  state.SetItemsProcessed(state.iterations());
+  time_depth_frames(state, w, [&](const mjData* data) { return renderer.depth(data, 64, 64); });
 }
 BENCHMARK(BM_Depth64)->Unit(benchmark::kMillisecond)->MinTime(2.0)->MeasureProcessCPUTime();
 
@@ -200,13 +206,7 @@ BENCHMARK(BM_Depth64)->Unit(benchmark::kMillisecond)->MinTime(2.0)->MeasureProce
 void BM_Depth64Raycast(benchmark::State& state) {
   BenchWorld& w = world();
   const DepthRaycaster caster(w.model);
-  int i = 0;
-  for (auto _ : state) {
-    w.place(i++);
-    Image depth = caster.depth(w.data, 64, 64);
-    benchmark::DoNotOptimize(depth.data.data());
-  }
-  state.SetItemsProcessed(state.iterations());
+  time_depth_frames(state, w, [&](const mjData* data) { return caster.depth(data, 64, 64); });
 }
 BENCHMARK(BM_Depth64Raycast)->Unit(benchmark::kMillisecond)->MinTime(2.0)->MeasureProcessCPUTime();
 
