@@ -240,12 +240,15 @@ void add_eval(CLI::App& app) {
   cmd->add_option("--config", *config_text, "controller parameters: inline JSON or a JSON file");
   add_routes_repeats_seed_jobs(cmd, cfg->routes, cfg->repeats, *seed, cfg->jobs, "episodes per route (seeds K, K+1, ...)");
   add_decision_limit_option(cmd, cfg->episode.decision_time_limit_s);
-  cmd->add_option("--depth-source", cfg->episode.world.depth_source,
+  auto depth_source = std::make_shared<std::string>("raycast");
+  cmd->add_option("--depth-source", *depth_source,
                   "where camera depth observations come from: raycast (CPU, the default) or opengl (the OSMesa "
                   "reference)")
-      ->transform(CLI::CheckedTransformer(
-          std::map<std::string, DepthSource>{{"raycast", DepthSource::raycast}, {"opengl", DepthSource::opengl}}))
-      ->default_str("raycast");
+      ->check(CLI::IsMember({"raycast", "opengl"}))
+      ->each([cfg](const std::string& v) {
+        cfg->episode.world.depth_source = v == "opengl" ? DepthSource::opengl : DepthSource::raycast;
+      })
+      ->capture_default_str();
   cmd->add_option("--out", *out, "output folder for run.json, episodes.jsonl and summary.json");
   cmd->add_flag("--overwrite", cfg->overwrite, "replace the run the --out folder holds (without it, such a folder is refused)");
   auto resume = std::make_shared<std::string>();
