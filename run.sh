@@ -10,7 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 PACKAGES=(cmake ninja-build g++ pkg-config libmujoco-dev libqhull-dev libeigen3-dev libosmesa6-dev libopencv-dev
-          nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev ffmpeg libopenmpi-dev openmpi-bin)
+          nlohmann-json3-dev libcli11-dev libopenblas-dev libgtest-dev libgmock-dev libbenchmark-dev ffmpeg libopenmpi-dev openmpi-bin)
 
 install_packages() {
   local missing=()

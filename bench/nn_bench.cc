@@ -1,5 +1,7 @@
 // Speed of the learned student policy: one action from a 2 x 64 x 64 depth stack plus
-// proprioception (the "ti" column of the TADPO row), and one training step on a minibatch of 256.
+// proprioception (the "ti" column of the TADPO row), and one training step on a minibatch of 256,
+// each on the fast path (nn/gemm.h) and on the reference path (/reference), plus the GEMM
+// crossover between Eigen and OpenBLAS that sets kBlasMinWork.
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 
@@ -7,6 +9,7 @@
 
 #include "core/random.h"
 #include "nn/distributions.h"
+#include "nn/gemm.h"
 #include "nn/layers.h"
 #include "nn/normalizer.h"
 #include "nn/optim.h"
@@ -41,7 +44,8 @@ Matrix random_matrix(int rows, int cols, Rng& rng) {
 }
 
 // The deterministic action at evaluation: encoder, normaliser, policy MLP, batch 1.
-void BM_StudentInference(benchmark::State& state) {
+void BM_StudentInference(benchmark::State& state, ComputePath path) {
+  const ScopedComputePath scoped(path);
   Eigen::setNbThreads(1);
   const Student student(1);
   Rng rng(2);
@@ -52,7 +56,8 @@ void BM_StudentInference(benchmark::State& state) {
   }
   state.counters["params"] = double(student.encoder.parameter_count() + student.policy.parameter_count());
 }
-BENCHMARK(BM_StudentInference)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_StudentInference, fast, ComputePath::fast)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_StudentInference, reference, ComputePath::reference)->Unit(benchmark::kMicrosecond);
 
 // One rollout step: as above plus a sampled action, its log-prob and the value.
 void BM_StudentRolloutStep(benchmark::State& state) {
@@ -82,7 +87,8 @@ long minor_faults() {
 // backward of a surrogate-shaped loss, global-norm clip, Adam step. `faults` counts the pages the
 // kernel had to hand out per step (0 once the heap keeps the temporaries: core/allocator.h; run
 // with OFFROAD_MALLOC_DEFAULTS=1 for glibc's defaults).
-void BM_StudentTrainingStep(benchmark::State& state) {
+void BM_StudentTrainingStep(benchmark::State& state, ComputePath path) {
+  const ScopedComputePath scoped(path);
   Eigen::setNbThreads(1);
   Student student(1);
   Rng rng(3);
@@ -116,7 +122,35 @@ void BM_StudentTrainingStep(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * batch);
   state.counters["faults"] = benchmark::Counter(double(faults), benchmark::Counter::kAvgIterations);
 }
-BENCHMARK(BM_StudentTrainingStep)->Arg(256)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_StudentTrainingStep, fast, ComputePath::fast)->Arg(256)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_StudentTrainingStep, reference, ComputePath::reference)->Arg(256)->Unit(benchmark::kMillisecond);
+
+// One m x k times k x n product, n = m = k = range(0), through OpenBLAS (blas_gemm) and through
+// Eigen: where the two lines cross is kBlasMinWork (m n k).
+void BM_GemmBlas(benchmark::State& state) {
+  const int size = static_cast<int>(state.range(0));
+  Rng rng(4);
+  const Matrix a = random_matrix(size, size, rng), b = random_matrix(size, size, rng);
+  Matrix c(size, size);
+  for (auto _ : state) {
+    blas_gemm(1.0f, a, false, b, false, 0.0f, c);
+    benchmark::DoNotOptimize(c.data());
+  }
+  state.counters["work"] = double(size) * size * size;
+}
+void BM_GemmEigen(benchmark::State& state) {
+  Eigen::setNbThreads(1);
+  const int size = static_cast<int>(state.range(0));
+  Rng rng(4);
+  const Matrix a = random_matrix(size, size, rng), b = random_matrix(size, size, rng);
+  Matrix c(size, size);
+  for (auto _ : state) {
+    c.noalias() = a * b;
+    benchmark::DoNotOptimize(c.data());
+  }
+}
+BENCHMARK(BM_GemmBlas)->Arg(16)->Arg(24)->Arg(32)->Arg(48)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GemmEigen)->Arg(16)->Arg(24)->Arg(32)->Arg(48)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace offroad::nn

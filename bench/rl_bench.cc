@@ -6,7 +6,9 @@
 // time; steps_per_cpu_s = env steps per CPU second of the whole process (comparable on a loaded
 // machine; two idle cores give about twice that). Policy inference is not included there;
 // BM_StudentInference / BM_TeacherInference time one action on one core (items_per_second =
-// actions/s).
+// actions/s). BM_StudentUpdateStep times one PPO minibatch of 256 (loss, backward) for the same
+// network, on one thread (/serial) and as PpoTrainer::update runs it, 2 shards on 2 threads
+// (/sharded), in wall time.
 //
 // Run as `rl_bench` (bench_main.cc sets LP_NUM_THREADS=0, like the CLI).
 #include <benchmark/benchmark.h>
@@ -18,6 +20,8 @@
 #include "learning/driving_env.h"
 #include "learning/policy_checkpoint.h"
 #include "learning/training_pipeline.h"
+#include "rl/actor_critic_pass.h"
+#include "rl/losses.h"
 #include "scenario/suite.h"
 
 namespace offroad::learning {
@@ -153,6 +157,40 @@ void inference(benchmark::State& state, PolicyRole role) {
   for (auto _ : state) benchmark::DoNotOptimize(network.act_deterministic(batch));
   state.SetItemsProcessed(state.iterations());
 }
+// One PPO minibatch step's loss and backward pass at 256, from a random minibatch.
+void update_step(benchmark::State& state, bool sharded) {
+  const DrivingObservationConfig inputs;
+  rl::ActorCriticConfig config;
+  config.actor_hidden = config.critic_hidden = {128, 128};
+  rl::ActorCritic network(policy_layout(PolicyRole::student, inputs), 2, config, 1);
+  const int n = 256;
+  rl::Minibatch batch;
+  batch.observations = rl::ObservationBatch::zeros(network.layout(), n);
+  Rng rng(3);
+  for (Eigen::Index i = 0; i < batch.observations.vector.size(); ++i)
+    batch.observations.vector.data()[i] = static_cast<float>(rng.uniform(-1.0, 1.0));
+  for (Eigen::Index i = 0; i < batch.observations.image.size(); ++i)
+    batch.observations.image.data()[i] = static_cast<float>(rng.uniform());
+  const rl::ActorCriticOutput out = network.forward(batch.observations.vector, batch.observations.image, nullptr);
+  batch.actions = out.mean.array() + 0.3f;
+  batch.old_log_probs = network.distribution().log_prob(out.mean, batch.actions).array() + 0.1f;
+  batch.old_values = out.value;
+  batch.advantages = nn::RowVector::LinSpaced(n, -1.0f, 1.0f);
+  batch.returns = out.value.array() + 0.5f;
+  ThreadPool pool(rl::kUpdateShards, ThreadPool::Caller::works);
+  rl::ShardedPass shards(network, pool, rl::kUpdateShards);
+  rl::SerialPass serial(network);
+  rl::ActorCriticPass& pass = sharded ? static_cast<rl::ActorCriticPass&>(shards) : serial;
+  for (auto _ : state) {
+    network.zero_grad();
+    benchmark::DoNotOptimize(rl::ppo_loss(pass, batch, rl::PpoLossConfig{}, true));
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+}
+void BM_StudentUpdateStep(benchmark::State& s, bool sharded) { update_step(s, sharded); }
+BENCHMARK_CAPTURE(BM_StudentUpdateStep, serial, false)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_StudentUpdateStep, sharded, true)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_StudentInference(benchmark::State& s) { inference(s, PolicyRole::student); }
 void BM_TeacherInference(benchmark::State& s) { inference(s, PolicyRole::teacher); }
 BENCHMARK(BM_StudentInference)->Unit(benchmark::kMicrosecond);

@@ -2,9 +2,11 @@
 
 #include <Eigen/QR>
 #include <cmath>
+#include <cstring>
 #include <iomanip>
 #include <sstream>
 
+#include "nn/gemm.h"
 #include "offroad/error.h"
 
 namespace offroad::nn {
@@ -120,18 +122,28 @@ void Linear::visit_parameters(const std::string& prefix,
 Matrix Linear::do_forward(const Matrix& input, Tape* tape) const {
   if (tape) tape->saved = {input};
   Matrix out(output_size(), input.cols());
-  out.noalias() = weight_.value * input;
+  if (compute_path() == ComputePath::fast)
+    gemm(1.0f, weight_.value, false, input, false, 0.0f, out);
+  else
+    out.noalias() = weight_.value * input;
   out.colwise() += bias_.value.col(0);
   return out;
 }
 
 Matrix Linear::do_backward(const Matrix& grad_output, const Tape& tape, bool input_gradient) {
   const Matrix& input = tape.saved.at(0);
-  weight_.grad.noalias() += grad_output * input.transpose();
+  const bool fast = compute_path() == ComputePath::fast;
+  if (fast)
+    gemm(1.0f, grad_output, false, input, true, 1.0f, weight_.grad);
+  else
+    weight_.grad.noalias() += grad_output * input.transpose();
   bias_.grad.col(0) += grad_output.rowwise().sum();
   if (!input_gradient) return Matrix();
   Matrix grad_input(input_size(), grad_output.cols());
-  grad_input.noalias() = weight_.value.transpose() * grad_output;
+  if (fast)
+    gemm(1.0f, weight_.value, true, grad_output, false, 0.0f, grad_input);
+  else
+    grad_input.noalias() = weight_.value.transpose() * grad_output;
   return grad_input;
 }
 
@@ -191,17 +203,16 @@ void Conv2d::visit_parameters(const std::string& prefix,
   visit(prefix + "bias", bias_);
 }
 
-void Conv2d::im2col(const float* sample, Matrix& patches) const {
+void Conv2d::im2col(const float* sample, float* patches, Eigen::Index ld) const {
   const int k = shape_.kernel, s = shape_.stride, pad = shape_.padding;
   const int h = shape_.height, w = shape_.width, oh = shape_.out_height(), ow = shape_.out_width();
-  patches.resize(oh * ow, shape_.in_channels * k * k);
   // One patch column per (channel, ky, kx): its entries are that kernel tap over all output pixels,
   // so each column is written contiguously.
   for (int c = 0; c < shape_.in_channels; ++c) {
     const float* channel = sample + static_cast<long>(c) * h * w;
     for (int ky = 0; ky < k; ++ky) {
       for (int kx = 0; kx < k; ++kx) {
-        float* dst = patches.col((c * k + ky) * k + kx).data();
+        float* dst = patches + ((c * k + ky) * k + kx) * ld;
         for (int oy = 0; oy < oh; ++oy) {
           const int iy = oy * s + ky - pad;
           float* row = dst + oy * ow;
@@ -220,14 +231,14 @@ void Conv2d::im2col(const float* sample, Matrix& patches) const {
   }
 }
 
-void Conv2d::col2im(const Matrix& patches, float* sample) const {
+void Conv2d::col2im(const float* patches, Eigen::Index ld, float* sample) const {
   const int k = shape_.kernel, s = shape_.stride, pad = shape_.padding;
   const int h = shape_.height, w = shape_.width, oh = shape_.out_height(), ow = shape_.out_width();
   for (int c = 0; c < shape_.in_channels; ++c) {
     float* channel = sample + static_cast<long>(c) * h * w;
     for (int ky = 0; ky < k; ++ky) {
       for (int kx = 0; kx < k; ++kx) {
-        const float* src = patches.col((c * k + ky) * k + kx).data();
+        const float* src = patches + ((c * k + ky) * k + kx) * ld;
         for (int oy = 0; oy < oh; ++oy) {
           const int iy = oy * s + ky - pad;
           if (iy < 0 || iy >= h) continue;
@@ -243,37 +254,170 @@ void Conv2d::col2im(const Matrix& patches, float* sample) const {
   }
 }
 
+namespace {
+
+/// Copies one kernel row of `k` taps; the common kernel sides get a fixed-size copy the compiler
+/// inlines (a call to memmove per 3 to 8 floats costs more than the copy).
+inline void copy_taps(const float* src, int k, float* dst) {
+  switch (k) {
+    case 3: std::memcpy(dst, src, 3 * sizeof(float)); return;
+    case 4: std::memcpy(dst, src, 4 * sizeof(float)); return;
+    case 5: std::memcpy(dst, src, 5 * sizeof(float)); return;
+    case 8: std::memcpy(dst, src, 8 * sizeof(float)); return;
+    default: std::memcpy(dst, src, static_cast<size_t>(k) * sizeof(float));
+  }
+}
+
+}  // namespace
+
+void Conv2d::im2row(const float* sample, float* patches) const {
+  const int k = shape_.kernel, s = shape_.stride, pad = shape_.padding;
+  const int h = shape_.height, w = shape_.width, oh = shape_.out_height(), ow = shape_.out_width();
+  // Output pixel by output pixel, each kernel row of each channel is `k` contiguous input values
+  // (fully inside the image unless there is padding), so reads and writes both stream.
+  for (int oy = 0; oy < oh; ++oy) {
+    for (int ox = 0; ox < ow; ++ox) {
+      const int x0 = ox * s - pad;
+      const bool inside_x = x0 >= 0 && x0 + k <= w;
+      for (int c = 0; c < shape_.in_channels; ++c) {
+        const float* channel = sample + static_cast<long>(c) * h * w;
+        for (int ky = 0; ky < k; ++ky, patches += k) {
+          const int iy = oy * s + ky - pad;
+          if (iy < 0 || iy >= h) {
+            std::fill(patches, patches + k, 0.0f);
+            continue;
+          }
+          const float* src = channel + static_cast<long>(iy) * w + x0;
+          if (inside_x) {
+            copy_taps(src, k, patches);
+            continue;
+          }
+          for (int kx = 0; kx < k; ++kx) patches[kx] = (x0 + kx >= 0 && x0 + kx < w) ? src[kx] : 0.0f;
+        }
+      }
+    }
+  }
+}
+
+void Conv2d::row2im(const float* patches, float* sample) const {
+  const int k = shape_.kernel, s = shape_.stride, pad = shape_.padding;
+  const int h = shape_.height, w = shape_.width, oh = shape_.out_height(), ow = shape_.out_width();
+  for (int oy = 0; oy < oh; ++oy) {
+    for (int ox = 0; ox < ow; ++ox) {
+      const int x0 = ox * s - pad;
+      const bool inside_x = x0 >= 0 && x0 + k <= w;
+      for (int c = 0; c < shape_.in_channels; ++c) {
+        float* channel = sample + static_cast<long>(c) * h * w;
+        for (int ky = 0; ky < k; ++ky, patches += k) {
+          const int iy = oy * s + ky - pad;
+          if (iy < 0 || iy >= h) continue;
+          float* dst = channel + static_cast<long>(iy) * w + x0;
+          if (inside_x) {
+            for (int kx = 0; kx < k; ++kx) dst[kx] += patches[kx];
+            continue;
+          }
+          for (int kx = 0; kx < k; ++kx)
+            if (x0 + kx >= 0 && x0 + kx < w) dst[kx] += patches[kx];
+        }
+      }
+    }
+  }
+}
+
 Matrix Conv2d::do_forward(const Matrix& input, Tape* tape) const {
+  if (compute_path() == ComputePath::fast) return fast_forward(input, tape);
+  if (tape) tape->saved = {input};
+  return reference_forward(input);
+}
+
+Matrix Conv2d::do_backward(const Matrix& grad_output, const Tape& tape, bool input_gradient) {
+  if (compute_path() == ComputePath::fast) return fast_backward(grad_output, tape, input_gradient);
+  return reference_backward(grad_output, tape.saved.at(0), input_gradient);
+}
+
+Matrix Conv2d::reference_forward(const Matrix& input) const {
   const int pixels = shape_.out_height() * shape_.out_width();
   Matrix out(output_size(), input.cols());
-  Matrix patches;
+  Matrix patches(pixels, weight_.value.cols());
   // Per sample: (pixels x K) patches times the transposed (K x out_channels) weight gives a
   // pixels x out_channels column-major block, which is exactly the channel-major output sample.
   for (Eigen::Index n = 0; n < input.cols(); ++n) {
-    im2col(input.col(n).data(), patches);
+    im2col(input.col(n).data(), patches.data(), pixels);
     Eigen::Map<Matrix> sample_out(out.col(n).data(), pixels, shape_.out_channels);
     sample_out.noalias() = patches * weight_.value.transpose();
     sample_out.rowwise() += bias_.value.col(0).transpose();
   }
-  if (tape) tape->saved = {input};
   return out;
 }
 
-Matrix Conv2d::do_backward(const Matrix& grad_output, const Tape& tape, bool input_gradient) {
-  const Matrix& input = tape.saved.at(0);
+Matrix Conv2d::reference_backward(const Matrix& grad_output, const Matrix& input, bool input_gradient) {
   const int pixels = shape_.out_height() * shape_.out_width();
   Matrix grad_input = input_gradient ? Matrix::Zero(input_size(), input.cols()) : Matrix();
-  Matrix patches, grad_patches;
+  Matrix patches(pixels, weight_.value.cols()), grad_patches;
   for (Eigen::Index n = 0; n < input.cols(); ++n) {
     // The patches are rebuilt rather than kept from forward: a batch of 256 camera samples would
     // otherwise hold ~30 MB of them per layer.
-    im2col(input.col(n).data(), patches);
+    im2col(input.col(n).data(), patches.data(), pixels);
     const Eigen::Map<const Matrix> g(grad_output.col(n).data(), pixels, shape_.out_channels);
     weight_.grad.noalias() += g.transpose() * patches;
     bias_.grad.col(0) += g.colwise().sum().transpose();
     if (!input_gradient) continue;
     grad_patches.noalias() = g * weight_.value;
-    col2im(grad_patches, grad_input.col(n).data());
+    col2im(grad_patches.data(), pixels, grad_input.col(n).data());
+  }
+  return grad_input;
+}
+
+// The fast path keeps a chunk's patches pixel-major: column b * pixels + p of the K x (chunk *
+// pixels) patch matrix is output pixel p of sample b (im2row). One product with the weight gives
+// (chunk * pixels) x out_channels, whose runs of `pixels` rows are the channel planes of the output
+// samples (copied out, and gathered the same way for backward). With a tape, the patches of every
+// chunk are kept for backward (tape.saved = the chunks' patches, in order; 44 MB for the encoder
+// at batch 256) instead of being rebuilt: im2row is a fifth of a training step's time.
+
+Matrix Conv2d::fast_forward(const Matrix& input, Tape* tape) const {
+  const int pixels = shape_.out_height() * shape_.out_width(), channels = shape_.out_channels;
+  const Eigen::Index n = input.cols(), taps = weight_.value.cols();
+  Matrix out(output_size(), n);
+  Matrix scratch, products;
+  if (tape) tape->saved.assign(static_cast<size_t>((n + kChunk - 1) / kChunk), Matrix());
+  for (Eigen::Index n0 = 0; n0 < n; n0 += kChunk) {
+    const Eigen::Index chunk = std::min<Eigen::Index>(kChunk, n - n0), rows = chunk * pixels;
+    Matrix& patches = tape ? tape->saved[static_cast<size_t>(n0 / kChunk)] : scratch;
+    patches.resize(taps, rows);
+    for (Eigen::Index b = 0; b < chunk; ++b) im2row(input.col(n0 + b).data(), patches.col(b * pixels).data());
+    products.resize(rows, channels);
+    gemm(1.0f, patches, true, weight_.value, true, 0.0f, products);
+    for (Eigen::Index b = 0; b < chunk; ++b)
+      for (int c = 0; c < channels; ++c)
+        out.col(n0 + b).segment(Eigen::Index(c) * pixels, pixels) =
+            products.col(c).segment(b * pixels, pixels).array() + bias_.value(c, 0);
+  }
+  return out;
+}
+
+Matrix Conv2d::fast_backward(const Matrix& grad_output, const Tape& tape, bool input_gradient) {
+  const int pixels = shape_.out_height() * shape_.out_width(), channels = shape_.out_channels;
+  const Eigen::Index n = tape.batch, taps = weight_.value.cols();
+  OFFROAD_CHECK(tape.saved.size() == static_cast<size_t>((n + kChunk - 1) / kChunk),
+                "conv2d: the tape was not recorded on the fast path");
+  Matrix grad_input = input_gradient ? Matrix::Zero(input_size(), n) : Matrix();
+  Matrix g, grad_patches;
+  for (Eigen::Index n0 = 0; n0 < n; n0 += kChunk) {
+    const Eigen::Index chunk = std::min<Eigen::Index>(kChunk, n - n0), rows = chunk * pixels;
+    const Matrix& patches = tape.saved[static_cast<size_t>(n0 / kChunk)];
+    OFFROAD_CHECK(patches.rows() == taps && patches.cols() == rows, "conv2d: the tape was not recorded on the fast path");
+    g.resize(rows, channels);
+    for (Eigen::Index b = 0; b < chunk; ++b)
+      for (int c = 0; c < channels; ++c)
+        g.col(c).segment(b * pixels, pixels) = grad_output.col(n0 + b).segment(Eigen::Index(c) * pixels, pixels);
+    gemm(1.0f, g, true, patches, true, 1.0f, weight_.grad);
+    bias_.grad.col(0) += g.colwise().sum().transpose();
+    if (!input_gradient) continue;
+    grad_patches.resize(taps, rows);
+    gemm(1.0f, weight_.value, true, g, true, 0.0f, grad_patches);
+    for (Eigen::Index b = 0; b < chunk; ++b)
+      row2im(grad_patches.col(b * pixels).data(), grad_input.col(n0 + b).data());
   }
   return grad_input;
 }

@@ -108,7 +108,9 @@ struct Conv2dShape {
 /// 2-D convolution by im2col + GEMM. A sample is its C x H x W values (channel-major, rows top to
 /// bottom); the output sample is out_channels x out_height x out_width in the same order. The
 /// weight is out_channels x (in_channels * kernel * kernel), column index (c * kernel + ky) * kernel
-/// + kx; the bias is out_channels x 1.
+/// + kx; the bias is out_channels x 1. On the fast path (nn/gemm.h) the patches of a chunk of
+/// kChunk samples are stacked, so forward, weight gradient and input gradient are one product each
+/// per chunk; the reference path multiplies one sample at a time.
 class Conv2d : public Layer {
  public:
   /// Throws InputError if the shape is invalid (non-positive sizes, kernel larger than the padded
@@ -130,10 +132,23 @@ class Conv2d : public Layer {
   Matrix do_backward(const Matrix& grad_output, const Tape& tape, bool input_gradient) override;
 
  private:
-  /// Fills `patches` (out_h * out_w) x (C * k * k) from one input sample.
-  void im2col(const float* sample, Matrix& patches) const;
-  /// Adds `patches` gradients back onto one input sample's gradient.
-  void col2im(const Matrix& patches, float* sample) const;
+  /// Samples per stacked product on the fast path: bounds the patches (C * k * k x kChunk * out_h *
+  /// out_w floats, 7.4 MB for the encoder's first layer at 64) while keeping the products large.
+  static constexpr int kChunk = 64;
+  /// Writes one input sample's (out_h * out_w) x (C * k * k) patches: patch column j starts at
+  /// patches + j * ld.
+  void im2col(const float* sample, float* patches, Eigen::Index ld) const;
+  /// Adds one sample's patch gradients (laid out as in im2col) back onto its input gradient.
+  void col2im(const float* patches, Eigen::Index ld, float* sample) const;
+  /// Writes one input sample's patches pixel-major, the fast path's layout: output pixel p's
+  /// C * k * k taps (in the weight's column order) at patches + p * C * k * k.
+  void im2row(const float* sample, float* patches) const;
+  /// Adds one sample's pixel-major patch gradients back onto its input gradient.
+  void row2im(const float* patches, float* sample) const;
+  Matrix reference_forward(const Matrix& input) const;
+  Matrix reference_backward(const Matrix& grad_output, const Matrix& input, bool input_gradient);
+  Matrix fast_forward(const Matrix& input, Tape* tape) const;
+  Matrix fast_backward(const Matrix& grad_output, const Tape& tape, bool input_gradient);
   Conv2dShape shape_;
   Parameter weight_, bias_;
 };

@@ -33,11 +33,16 @@ void check_batch(const ActorCritic& policy, const Minibatch& batch) {
 
 LossTerms ppo_loss(ActorCritic& policy, const Minibatch& batch, const PpoLossConfig& config,
                    bool accumulate_gradients) {
+  SerialPass pass(policy);
+  return ppo_loss(pass, batch, config, accumulate_gradients);
+}
+
+LossTerms ppo_loss(ActorCriticPass& pass, const Minibatch& batch, const PpoLossConfig& config,
+                   bool accumulate_gradients) {
+  ActorCritic& policy = pass.policy();
   check_batch(policy, batch);
   const int n = batch.size();
-  ActorCriticTape tape;
-  const ActorCriticOutput out =
-      policy.forward(batch.observations.vector, batch.observations.image, accumulate_gradients ? &tape : nullptr);
+  const ActorCriticOutput out = pass.forward(batch.observations.vector, batch.observations.image, accumulate_gradients);
   const nn::RowVector log_prob = policy.distribution().log_prob(out.mean, batch.actions);
   OFFROAD_CHECK(log_prob.cols() == n && out.value.cols() == n, "network outputs must be 1 x n");
 
@@ -85,18 +90,23 @@ LossTerms ppo_loss(ActorCritic& policy, const Minibatch& batch, const PpoLossCon
   if (accumulate_gradients) {
     const nn::Matrix grad_mean = policy.distribution().log_prob_backward(out.mean, batch.actions, grad_log_prob);
     policy.distribution().entropy_backward(-config.ent_coef);
-    policy.backward(grad_mean, &grad_value, tape);
+    pass.backward(grad_mean, &grad_value);
   }
   return terms;
 }
 
 LossTerms tad_loss(ActorCritic& policy, const Minibatch& batch, const TadLossConfig& config,
                    bool accumulate_gradients) {
+  SerialPass pass(policy);
+  return tad_loss(pass, batch, config, accumulate_gradients);
+}
+
+LossTerms tad_loss(ActorCriticPass& pass, const Minibatch& batch, const TadLossConfig& config,
+                   bool accumulate_gradients) {
+  ActorCritic& policy = pass.policy();
   check_batch(policy, batch);
   const int n = batch.size();
-  ActorCriticTape tape;
-  const ActorCriticOutput out =
-      policy.forward(batch.observations.vector, batch.observations.image, accumulate_gradients ? &tape : nullptr);
+  const ActorCriticOutput out = pass.forward(batch.observations.vector, batch.observations.image, accumulate_gradients);
   const nn::RowVector log_prob = policy.distribution().log_prob(out.mean, batch.actions);
   OFFROAD_CHECK(log_prob.cols() == n && out.value.cols() == n, "network outputs must be 1 x n");
 
@@ -132,24 +142,28 @@ LossTerms tad_loss(ActorCritic& policy, const Minibatch& batch, const TadLossCon
   if (accumulate_gradients) {
     const nn::Matrix grad_mean = policy.distribution().log_prob_backward(out.mean, batch.actions, grad_log_prob);
     policy.distribution().entropy_backward(-config.teacher_ent_coef);
-    policy.backward(grad_mean, nullptr, tape);
+    pass.backward(grad_mean, nullptr);
   }
   return terms;
 }
 
 double bc_loss(ActorCritic& policy, const ObservationBatch& observations, const nn::Matrix& target_actions,
                double coef) {
+  SerialPass pass(policy);
+  return bc_loss(pass, observations, target_actions, coef);
+}
+
+double bc_loss(ActorCriticPass& pass, const ObservationBatch& observations, const nn::Matrix& target_actions,
+               double coef) {
   const Eigen::Index n = target_actions.cols();
   OFFROAD_CHECK(n > 0 && observations.vector.cols() == n, "bc: observations and targets must have n columns");
-  OFFROAD_CHECK(target_actions.rows() == policy.action_size(), "bc: targets have the wrong number of rows");
-  ActorCriticTape tape;
+  OFFROAD_CHECK(target_actions.rows() == pass.policy().action_size(), "bc: targets have the wrong number of rows");
   const bool backward = coef != 0.0;
-  const nn::Matrix mean =
-      policy.forward(observations.vector, observations.image, backward ? &tape : nullptr, false).mean;
+  const nn::Matrix mean = pass.forward(observations.vector, observations.image, backward, false).mean;
   const nn::Matrix residual = mean - target_actions;
   const double loss = 0.5 * residual.cast<double>().squaredNorm() / double(n);
   // dL/dmu = (mu - a) / n
-  if (backward) policy.backward(residual * static_cast<float>(coef / double(n)), nullptr, tape);
+  if (backward) pass.backward(residual * static_cast<float>(coef / double(n)), nullptr);
   return loss;
 }
 

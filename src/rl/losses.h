@@ -17,6 +17,7 @@
 #pragma once
 
 #include "rl/actor_critic.h"
+#include "rl/actor_critic_pass.h"
 #include "rl/rollout.h"
 
 namespace offroad::rl {
@@ -54,17 +55,27 @@ struct LossTerms {
 /// the actor-critic's parameter gradients (which the caller zeroes).
 LossTerms ppo_loss(ActorCritic& policy, const Minibatch& batch, const PpoLossConfig& config,
                    bool accumulate_gradients);
+/// The same through `pass` (e.g. a ShardedPass over both cores): the loss, its normalisations and
+/// its diagnostics are computed over the whole minibatch, only the networks' passes are split.
+LossTerms ppo_loss(ActorCriticPass& pass, const Minibatch& batch, const PpoLossConfig& config,
+                   bool accumulate_gradients);
 
 /// The TAD loss of a teacher minibatch (batch.old_log_probs = log mu, batch.advantages = teacher
 /// advantages, batch.returns = G). Only the policy (mean and log-std, through the encoder) gets
 /// gradient; the critic's parameters receive none.
 LossTerms tad_loss(ActorCritic& policy, const Minibatch& batch, const TadLossConfig& config,
                    bool accumulate_gradients);
+/// The same through `pass` (D's standardisation over the whole minibatch).
+LossTerms tad_loss(ActorCriticPass& pass, const Minibatch& batch, const TadLossConfig& config,
+                   bool accumulate_gradients);
 
 /// The BC loss of the policy mean on `observations` (vector part already normalised) against
 /// `target_actions` (action_size x n). With `coef` != 0, adds coef * dL_BC into the actor's (and the
 /// encoder's) parameter gradients; the critic and the log-std receive none. Returns L_BC.
 double bc_loss(ActorCritic& policy, const ObservationBatch& observations, const nn::Matrix& target_actions,
+               double coef);
+/// The same through `pass`.
+double bc_loss(ActorCriticPass& pass, const ObservationBatch& observations, const nn::Matrix& target_actions,
                double coef);
 
 /// The expectile loss L_tau of residuals `u` (1 x n), tau in (0, 1). If `grad` is given, it

@@ -158,6 +158,10 @@ void PpoTrainer::update(IterationStats& stats) {
   double policy_loss = 0, value_loss = 0, entropy = 0, kl = 0, clip_fraction = 0, tad = 0, bc = 0;
   int students = 0, teachers = 0;
   bool stop = false;
+  // Each minibatch's passes run as kUpdateShards shards on both cores (rl/actor_critic_pass.h),
+  // while the env pool sleeps between collections; the loss is still the whole minibatch's.
+  ThreadPool pool(kUpdateShards, ThreadPool::Caller::works);
+  ShardedPass pass(policy_, pool, kUpdateShards);
   for (int epoch = 0; epoch < config_.epochs && !stop; ++epoch) {
     const auto student_batches = shuffled_minibatches(buffer_.size(), config_.minibatch_size, minibatch_rng_);
     std::vector<std::vector<int>> teacher_batches;
@@ -171,7 +175,7 @@ void PpoTrainer::update(IterationStats& stats) {
     for (MinibatchSource source : order) {
       optimizer_.zero_grad();
       if (source == MinibatchSource::student) {
-        const LossTerms terms = ppo_loss(policy_, buffer_.gather(student_batches[next_student++]), config_.loss, true);
+        const LossTerms terms = ppo_loss(pass, buffer_.gather(student_batches[next_student++]), config_.loss, true);
         if (config_.target_kl > 0 && terms.approx_kl > config_.target_kl) {
           stop = true;
           break;
@@ -188,12 +192,12 @@ void PpoTrainer::update(IterationStats& stats) {
             next_bc_batch_ = 0;
           }
           const Minibatch batch = bc_data_->buffer.gather(bc_batches_[next_bc_batch_++], normalize);
-          bc += bc_loss(policy_, batch.observations, batch.actions, ppo_bc_.bc_coef);
+          bc += bc_loss(pass, batch.observations, batch.actions, ppo_bc_.bc_coef);
           ++teachers;
         }
       } else {
         const Minibatch batch = teacher_->buffer.gather(teacher_batches[next_teacher++], normalize);
-        tad += tad_loss(policy_, batch, tadpo_.loss, true).policy_loss;
+        tad += tad_loss(pass, batch, tadpo_.loss, true).policy_loss;
         ++teachers;
       }
       nn::clip_grad_norm(parameters, config_.max_grad_norm);
