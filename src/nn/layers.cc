@@ -270,58 +270,55 @@ inline void copy_taps(const float* src, int k, float* dst) {
 
 }  // namespace
 
-void Conv2d::im2row(const float* sample, float* patches) const {
-  const int k = shape_.kernel, s = shape_.stride, pad = shape_.padding;
-  const int h = shape_.height, w = shape_.width, oh = shape_.out_height(), ow = shape_.out_width();
-  // Output pixel by output pixel, each kernel row of each channel is `k` contiguous input values
-  // (fully inside the image unless there is padding), so reads and writes both stream.
-  for (int oy = 0; oy < oh; ++oy) {
-    for (int ox = 0; ox < ow; ++ox) {
+namespace {
+
+/// Visits one sample's kernel rows in the pixel-major patch order (output pixel (oy, ox), then
+/// channel c, then kernel row ky): visit(row_inside, offset, x0, inside_x), where `offset` indexes
+/// the sample's value at input row oy * s + ky - pad, column x0 = ox * s - pad (meaningful only when
+/// `row_inside`), and `inside_x` says all k columns from x0 are inside the image.
+template <typename Visit>
+void for_each_kernel_row(const Conv2dShape& shape, const Visit& visit) {
+  const int k = shape.kernel, s = shape.stride, pad = shape.padding, h = shape.height, w = shape.width;
+  for (int oy = 0; oy < shape.out_height(); ++oy) {
+    for (int ox = 0; ox < shape.out_width(); ++ox) {
       const int x0 = ox * s - pad;
       const bool inside_x = x0 >= 0 && x0 + k <= w;
-      for (int c = 0; c < shape_.in_channels; ++c) {
-        const float* channel = sample + static_cast<long>(c) * h * w;
-        for (int ky = 0; ky < k; ++ky, patches += k) {
+      for (int c = 0; c < shape.in_channels; ++c) {
+        for (int ky = 0; ky < k; ++ky) {
           const int iy = oy * s + ky - pad;
-          if (iy < 0 || iy >= h) {
-            std::fill(patches, patches + k, 0.0f);
-            continue;
-          }
-          const float* src = channel + static_cast<long>(iy) * w + x0;
-          if (inside_x) {
-            copy_taps(src, k, patches);
-            continue;
-          }
-          for (int kx = 0; kx < k; ++kx) patches[kx] = (x0 + kx >= 0 && x0 + kx < w) ? src[kx] : 0.0f;
+          visit(iy >= 0 && iy < h, (static_cast<long>(c) * h + iy) * w + x0, x0, inside_x);
         }
       }
     }
   }
 }
 
+}  // namespace
+
+void Conv2d::im2row(const float* sample, float* patches) const {
+  // Each kernel row of each channel is `k` contiguous input values (all inside the image unless
+  // there is padding), so reads and writes both stream.
+  const int k = shape_.kernel, w = shape_.width;
+  for_each_kernel_row(shape_, [&](bool row_inside, long offset, int x0, bool inside_x) {
+    if (!row_inside)
+      std::fill(patches, patches + k, 0.0f);
+    else if (inside_x)
+      copy_taps(sample + offset, k, patches);
+    else
+      for (int kx = 0; kx < k; ++kx) patches[kx] = (x0 + kx >= 0 && x0 + kx < w) ? sample[offset + kx] : 0.0f;
+    patches += k;
+  });
+}
+
 void Conv2d::row2im(const float* patches, float* sample) const {
-  const int k = shape_.kernel, s = shape_.stride, pad = shape_.padding;
-  const int h = shape_.height, w = shape_.width, oh = shape_.out_height(), ow = shape_.out_width();
-  for (int oy = 0; oy < oh; ++oy) {
-    for (int ox = 0; ox < ow; ++ox) {
-      const int x0 = ox * s - pad;
-      const bool inside_x = x0 >= 0 && x0 + k <= w;
-      for (int c = 0; c < shape_.in_channels; ++c) {
-        float* channel = sample + static_cast<long>(c) * h * w;
-        for (int ky = 0; ky < k; ++ky, patches += k) {
-          const int iy = oy * s + ky - pad;
-          if (iy < 0 || iy >= h) continue;
-          float* dst = channel + static_cast<long>(iy) * w + x0;
-          if (inside_x) {
-            for (int kx = 0; kx < k; ++kx) dst[kx] += patches[kx];
-            continue;
-          }
-          for (int kx = 0; kx < k; ++kx)
-            if (x0 + kx >= 0 && x0 + kx < w) dst[kx] += patches[kx];
-        }
-      }
+  const int k = shape_.kernel, w = shape_.width;
+  for_each_kernel_row(shape_, [&](bool row_inside, long offset, int x0, bool inside_x) {
+    if (row_inside) {
+      for (int kx = 0; kx < k; ++kx)
+        if (inside_x || (x0 + kx >= 0 && x0 + kx < w)) sample[offset + kx] += patches[kx];
     }
-  }
+    patches += k;
+  });
 }
 
 Matrix Conv2d::do_forward(const Matrix& input, Tape* tape) const {

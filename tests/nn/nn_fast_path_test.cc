@@ -81,7 +81,7 @@ TEST(FastPath, Conv2dMatchesTheReferenceForStridesPaddingAndChunks) {
 
 TEST(FastPath, LinearMatchesTheReferenceAboveAndBelowTheBlasThreshold) {
   uint64_t seed = 100;
-  for (const auto [in, out] : {std::pair{4, 3}, std::pair{138, 64}, std::pair{512, 128}}) {
+  for (const auto& [in, out] : {std::pair{4, 3}, std::pair{138, 64}, std::pair{512, 128}}) {
     Linear linear(in, out);
     Rng rng(seed);
     linear.init_uniform(rng);

@@ -95,8 +95,11 @@ TEST(ShardedPass, TwoShardGradientsEqualTheOneThreadGradientsForEveryLoss) {
     }
     // the losses reach the parts they should: PPO everything, TAD and BC not the critic
     EXPECT_GT(expected[0].back().norm(), 0.0f);
-    for (size_t i = 0; i < names.size(); ++i)
-      if (names[i].name.rfind("critic.", 0) == 0) EXPECT_EQ(actual[1][i].norm(), 0.0f) << names[i].name;
+    for (size_t i = 0; i < names.size(); ++i) {
+      if (names[i].name.rfind("critic.", 0) == 0) {
+        EXPECT_EQ(actual[1][i].norm(), 0.0f) << names[i].name;
+      }
+    }
   }
 }
 
