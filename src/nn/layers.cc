@@ -370,7 +370,7 @@ Matrix Conv2d::reference_backward(const Matrix& grad_output, const Matrix& input
 // (chunk * pixels) x out_channels, whose runs of `pixels` rows are the channel planes of the output
 // samples (copied out, and gathered the same way for backward). With a tape, the patches of every
 // chunk are kept for backward (tape.saved = the chunks' patches, in order; 44 MB for the encoder
-// at batch 256) instead of being rebuilt: im2row is a fifth of a training step's time.
+// at batch 256) instead of being rebuilt (a rebuild made im2row a fifth of a training step).
 
 Matrix Conv2d::fast_forward(const Matrix& input, Tape* tape) const {
   const int pixels = shape_.out_height() * shape_.out_width(), channels = shape_.out_channels;
