@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "../nn/gradient_check.h"
+#include "nn/gemm.h"
 #include "rl/actor_critic_pass.h"
 #include "rl/losses.h"
 #include "rl/trainer.h"
@@ -158,6 +159,42 @@ TEST(PpoTrainer, TwoRunsGiveBitIdenticalParameters) {
     moved = moved || !(a[i] == initial.parameters()[i].parameter->value);
   }
   EXPECT_TRUE(moved) << "training changed nothing";
+}
+
+}  // namespace
+}  // namespace offroad::rl
+
+namespace offroad::rl {
+namespace {
+
+TEST(FastPath, FullSizeLossGradientsEqualTheReferencePath) {
+  // The student's real sizes (default heads, the 2 x 64 x 64 encoder) and the teacher's MLP only:
+  // their products are above the BLAS threshold, so this compares OpenBLAS and the batched
+  // convolutions with the per-sample Eigen code through every loss, gradient accumulation into
+  // the parameters shared by the heads included.
+  for (const ObservationLayout layout : {ObservationLayout{14, 2, 64, 64, 0}, ObservationLayout{260, 0, 0, 0, 0}}) {
+    ActorCriticConfig config;
+    config.normalize_observations = false;
+    ActorCritic policy(layout, 2, config, 11);
+    const std::vector<nn::NamedParameter> names = policy.parameters();
+    const Minibatch batch = random_batch(policy, 96, 21);
+    std::vector<LossTerms> fast_terms, reference_terms;
+    SerialPass pass(policy);
+    const auto fast = loss_gradients(pass, batch, &fast_terms);
+    std::vector<std::vector<nn::Matrix>> reference;
+    {
+      nn::ScopedComputePath path(nn::ComputePath::reference);
+      reference = loss_gradients(pass, batch, &reference_terms);
+    }
+    for (size_t l = 0; l < 3; ++l) {
+      EXPECT_NEAR(fast_terms[l].total, reference_terms[l].total, 1e-5 * (1 + std::abs(reference_terms[l].total)));
+      for (size_t i = 0; i < names.size(); ++i) {
+        const nn::Matrix& e = reference[l][i];
+        const double scale = 1.0 + e.cwiseAbs().maxCoeff();
+        EXPECT_LE((fast[l][i] - e).cwiseAbs().maxCoeff(), kTolerance * scale) << l << " " << names[i].name;
+      }
+    }
+  }
 }
 
 }  // namespace
