@@ -187,7 +187,9 @@ TEST(DrivingLearning, PpoOnPrivilegedObservationRaisesTheReturn) {
   rl::ActorCritic policy(envs->layout(), 2, network, 1);
   rl::PpoConfig ppo;
   ppo.steps_per_env = 128;
-  ppo.total_steps = 8LL * 128 * 16;
+  // 24 iterations: at 16 the run sat on the threshold, and last-bit float changes (the fast GEMM)
+  // moved seed 2 from success 0.59 to 0.22; at 24 it reaches 1.00 (seed 5: 0.79).
+  ppo.total_steps = 8LL * 128 * 24;
   ppo.minibatch_size = 256;
   ppo.learning_rate = 1e-3;
   ppo.seed = 2;
