@@ -63,6 +63,8 @@ CLI::Option* add_integer_option(CLI::App* cmd, const std::string& flag, T& targe
 }
 
 template CLI::Option* add_integer_option<int>(CLI::App*, const std::string&, int&, int, int, const std::string&);
+template CLI::Option* add_integer_option<long long>(CLI::App*, const std::string&, long long&, long long, long long,
+                                                   const std::string&);
 template CLI::Option* add_integer_option<uint64_t>(CLI::App*, const std::string&, uint64_t&, uint64_t, uint64_t,
                                                    const std::string&);
 

@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "learning/training_pipeline.h"
+#include "offroad/error.h"
 
 namespace offroad::cli {
 
@@ -36,6 +37,19 @@ void add_train_command(CLI::App& app) {
   cmd->add_flag("--overwrite", options->overwrite,
                 "replace the training the output folder holds (without it, such a folder is refused, so the "
                 "bundled baselines/ are never trained over by accident)");
+  auto resume = std::make_shared<std::string>();
+  std::string resumable;
+  for (const learning::TrainingMethod& method : table)
+    if (method.resumable) append(resumable, method.name);
+  cmd->add_option("--resume", *resume,
+                  resumable + ": continue the run in this folder from its last checkpoint (resume/state.ckpt) with "
+                              "the options it was started with; the continued run equals an uninterrupted one");
+  add_integer_option<long long>(cmd, "--total-steps", options->total_steps, 1, 1'000'000'000'000LL,
+                                "the run's length in env steps (PPO and SAC methods; 0: the profile's); with "
+                                "--resume, train the run further to N steps");
+  add_integer_option<int>(cmd, "--checkpoint-every", options->checkpoint_every, 1, 1'000'000,
+                          "iterations between checkpoints and resume states (0: the profile's, or the resumed "
+                          "run's)");
   cmd->add_option("--teacher", *teacher,
                   teacher_guided + ": teacher checkpoint (default baselines/teacher/seed0/policy.ckpt: every "
                                    "student seed learns from the one bundled teacher)");
@@ -55,6 +69,13 @@ void add_train_command(CLI::App& app) {
                       "): sparse (the next two MPPI-s waypoints, the paper's) or dense (the teacher's MPPI-d points "
                       "instead, an ablation); default: sparse");
   cmd->callback([=] {
+    if (!resume->empty())
+      for (const char* flag : {"--profile", "--seed", "--out", "--teacher-base", "--student-base", "--student-sensor",
+                               "--student-guidance"})
+        if (cmd->count(flag) > 0)
+          throw InputError(std::string("train: --resume continues the run with the options it was started with; ") +
+                           flag + " cannot change them");
+    options->resume = *resume;
     options->seed = *seed;
     options->out = *out;
     options->teacher = *teacher;

@@ -44,6 +44,14 @@ inline uint64_t hash_bytes(std::string_view bytes) {
   return h;
 }
 
+/// An Rng's exact state (the generator's words and the normal() spare), to save and restore a
+/// stream mid-way (a training run's resume state).
+struct RngState {
+  uint64_t words[4] = {0, 0, 0, 0};
+  double spare = 0.0;
+  bool has_spare = false;
+};
+
 class Rng {
  public:
   explicit Rng(uint64_t seed = 0) { reseed(seed); }
@@ -86,6 +94,20 @@ class Rng {
     return u * m;
   }
   double normal(double mean, double stddev) { return mean + stddev * normal(); }
+
+  /// The exact state: an Rng given it with set_state() continues with the same draws.
+  RngState state() const {
+    RngState out;
+    for (int k = 0; k < 4; ++k) out.words[k] = s_[k];
+    out.spare = spare_;
+    out.has_spare = has_spare_;
+    return out;
+  }
+  void set_state(const RngState& state) {
+    for (int k = 0; k < 4; ++k) s_[k] = state.words[k];
+    spare_ = state.spare;
+    has_spare_ = state.has_spare;
+  }
 
  private:
   static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <thread>
 
+#include "core/machine.h"
 #include "core/paths.h"
 #include "harness/plugins.h"
 #include "offroad/version.h"
@@ -41,14 +42,6 @@ std::string git_revision() {
     return "unknown";
   }
   return line;
-}
-
-std::string cpu_model() {
-  std::ifstream f("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(f, line))
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  return "unknown";
 }
 }  // namespace
 

@@ -57,8 +57,10 @@ TrainResult train_with_ppo(TrainingRun& run, PolicyRole role, const std::optiona
   };
   const long long total_steps =
       trainer.total_iterations() * trainer.config().steps_per_env * trainer.rollout().envs();
+  const TrainingRun::Resumable resumable{[&](rl::TrainingState& state) { trainer.save_state(state); },
+                                         [&](const rl::TrainingState& state) { trainer.restore_state(state); }};
   TrainResult result;
-  result.last = run.loop(trainer.total_iterations(), total_steps, [&] { return trainer.iterate(); }, save);
+  result.last = run.loop(trainer.total_iterations(), total_steps, [&] { return trainer.iterate(); }, save, &resumable);
   result.env_steps = trainer.env_steps();
   return run.finish(result);
 }

@@ -208,7 +208,7 @@ void apply_student_base(const TrainOptions& options, TrainProfile& profile) {
 }
 
 void prepare_run_folder(const TrainOptions& options, const std::filesystem::path& out) {
-  if (!options.overwrite) refuse_to_replace_run(out, /*resumable=*/false);
+  if (!options.overwrite) refuse_to_replace_run(out, training_method(options.method).resumable);
   std::error_code ec;
   std::filesystem::create_directories(out, ec);
   if (ec) throw InputError(out.string() + ": cannot create the output folder: " + ec.message());

@@ -77,10 +77,20 @@ struct TrainOptions {
   /// policy.ckpt or training.csv) is refused: the bundled checkpoints are never trained over by
   /// accident.
   bool overwrite = false;
+  /// Continue the run in this folder from its last checkpoint (its resume/state.ckpt), with the
+  /// options it was started with (docs/learning.md, "Resuming a training run"). Empty: a new run.
+  std::filesystem::path resume;
+  /// > 0: the run's length in env steps (the method's total_steps; PPO and SAC methods). With
+  /// `resume` it extends the run (InputError if below what is done). 0: the profile's, or on
+  /// resume the run's own.
+  long long total_steps = 0;
+  /// > 0: iterations between checkpoints (and resume states) instead of the profile's. 0: the
+  /// profile's, or on resume the run's own.
+  int checkpoint_every = 0;
 };
 
 /// Creates a training's output folder once its options are validated; throws InputError naming the
-/// run it holds unless `options.overwrite`.
+/// run it holds unless `options.overwrite` (offering --resume for a method that resumes).
 void prepare_run_folder(const TrainOptions& options, const std::filesystem::path& out);
 
 struct TrainResult {

@@ -14,14 +14,14 @@ constexpr const char* kSacInputs =
 const std::vector<TrainingMethod>& training_method_table() {
   static const std::vector<TrainingMethod> table = {
       {"teacher", "PPO on the privileged observation (MPPI-d waypoints, exact height map)", false, nullptr,
-       &train_teacher, PolicyRole::teacher, "PPO teacher on MPPI-d waypoints and the exact height map (privileged)"},
+       &train_teacher, PolicyRole::teacher, "PPO teacher on MPPI-d waypoints and the exact height map (privileged)", true},
       {"tadpo", "the teacher's buffer, then PPO + TAD minibatches on the student observation", true, nullptr,
-       &train_tadpo, PolicyRole::student, "TADPO student: depth camera, proprioception and MPPI-s waypoints"},
+       &train_tadpo, PolicyRole::student, "TADPO student: depth camera, proprioception and MPPI-s waypoints", true},
       {"ppo", "PPO on the student observation (depth camera, MPPI-s waypoints): vanilla PPO", false, nullptr,
-       &train_ppo, PolicyRole::student, "vanilla PPO on the student observation (depth camera, MPPI-s waypoints)"},
+       &train_ppo, PolicyRole::student, "vanilla PPO on the student observation (depth camera, MPPI-s waypoints)", true},
       {"ppo+bc", "PPO on the student observation plus a BC term on the teacher's buffer", true, nullptr,
        &train_ppo_bc, PolicyRole::student,
-       "PPO plus a BC term toward the teacher's actions, on the student observation"},
+       "PPO plus a BC term toward the teacher's actions, on the student observation", true},
       {"bc", "behaviour cloning on the teacher's buffer (student observations)", true, nullptr, &train_bc,
        PolicyRole::student, "behaviour cloning of the teacher on the student observation (teacher buffer)"},
       {"dagger", "DAgger: the teacher labels the states the teacher / student mixture drives to", true, nullptr,

@@ -33,6 +33,9 @@ struct TrainingMethod {
   TrainResult (*recipe)(TrainingRun& run) = nullptr;
   PolicyRole role = PolicyRole::student;  ///< of the policy trained, and so of its controller
   std::string controller_description;     ///< the controller's line in `offroad list`
+  /// Its recipe writes a resume state with every checkpoint, so `--resume` continues it (a method
+  /// without refuses --resume, naming itself).
+  bool resumable = false;
 };
 
 /// Every training method, in the order a full retrain runs them (the teacher first).

@@ -2,8 +2,14 @@
 // preamble done - the options checked against the method, the frozen teacher loaded (methods that
 // learn from it) and its observation config taken, the run folder prepared, the training routes
 // built, the env threads started - and it gives the recipe the rest: the envs, the teacher buffer,
-// the logged training loop, policy.ckpt and run.json. The recipes themselves (one
+// the logged training loop, policy.ckpt, the resume state and run.json. The recipes themselves (one
 // train_<recipe>.cc each) are declared at the end; training_pipeline.cc's table lists them.
+//
+// A resumed run (TrainOptions::resume) takes its options from its resume state
+// (DIR/resume/state.ckpt), checks that the method, the profile and the teacher are the ones it was
+// started with, and the recipe then builds its learner as for a new run (the teacher buffer is
+// refilled deterministically) before loop() puts the learner back at the checkpoint through its
+// Resumable.
 #pragma once
 
 #include <chrono>
@@ -23,11 +29,15 @@
 #include "rl/policy.h"
 #include "rl/teacher_buffer.h"
 #include "rl/training_log.h"
+#include "rl/training_state.h"
 #include "rl/vec_env.h"
 
 namespace offroad::learning {
 
 struct TrainingMethod;
+
+/// Where a run folder keeps its resume state: DIR/resume/state.ckpt.
+std::filesystem::path resume_state_file(const std::filesystem::path& run_folder);
 
 class TrainingRun {
  public:
@@ -62,17 +72,30 @@ class TrainingRun {
   /// ..."). Counted as the result's teacher_buffer_steps.
   rl::TeacherData fill_teacher_buffer(int steps_per_env, double gamma, double lambda);
 
+  /// What a learner gives loop() to make its run resumable: its state into the resume state, and
+  /// back (called once, before the first iteration of a resumed run).
+  struct Resumable {
+    std::function<void(rl::TrainingState&)> save;
+    std::function<void(const rl::TrainingState&)> restore;
+  };
+
   /// `total` iterations of `iterate`, each appended to training.csv and reported with
-  /// `line(stats, i)`; after every profile().checkpoint_every-th iteration and the last, `save()`
-  /// and the learning curve (`title`, plotted against `axis`). Returns the last iteration's stats.
+  /// `line(stats, i)`; after every profile().checkpoint_every-th iteration and the last, `save()`,
+  /// the resume state (with `resumable`: DIR/resume/state.ckpt, atomically) and the learning curve
+  /// (`title`, plotted against `axis`). A resumed run first restores the learner, rewrites
+  /// training.csv with the checkpointed iterations and continues from there. Returns the last
+  /// iteration's stats.
   rl::IterationStats loop(long long total, const std::function<rl::IterationStats()>& iterate,
                           const std::function<std::string(const rl::IterationStats&, long long i)>& line,
                           const std::function<void()>& save, const std::string& title,
-                          rl::CurveAxis axis = rl::CurveAxis::env_steps);
+                          rl::CurveAxis axis = rl::CurveAxis::env_steps, const Resumable* resumable = nullptr);
   /// loop() for a learner that acts as it learns (PPO, SAC): rl::progress_line over its
   /// `total_steps` env steps, the curve "<method> (seed S)" against env steps.
   rl::IterationStats loop(long long total, long long total_steps, const std::function<rl::IterationStats()>& iterate,
-                          const std::function<void()>& save);
+                          const std::function<void()>& save, const Resumable* resumable = nullptr);
+
+  /// The resume state this run continues, or null for a new run.
+  const rl::TrainingState* resumed() const { return resumed_ ? &*resumed_ : nullptr; }
 
   /// Writes `policy` as the run's policy.ckpt (atomically): the method, the seed, `steps` and
   /// `extra` (with the profile's name) as metadata, and `training_state` - modules that do not act
@@ -90,7 +113,21 @@ class TrainingRun {
   void say(const std::string& line) const;
 
  private:
-  const TrainOptions& options_;
+  /// Checks a resume state against the method and takes the run's options from it.
+  void adopt_resume_state();
+  /// Checks the resumed run's teacher and profile against this build's (InputError naming the state).
+  void check_resumed_run() const;
+  /// The method's total_steps in profile_ (null for methods whose length is no env-step count).
+  long long* run_length();
+  /// Sets the method's run length (its total_steps) from --total-steps or the resumed run's own,
+  /// refusing a length below what is done.
+  void apply_total_steps();
+  /// The run's options and the profile as the resume state records them.
+  nlohmann::json run_values() const;
+  /// Writes DIR/resume/state.ckpt: the run's values, the log so far and the learner's state.
+  void save_resume_state(const std::vector<rl::IterationStats>& history, const Resumable& resumable);
+
+  TrainOptions options_;
   const TrainingMethod& method_;
   std::ostream* progress_;
   std::chrono::steady_clock::time_point start_;
@@ -103,6 +140,11 @@ class TrainingRun {
   std::unique_ptr<ThreadPool> pool_;
   long long teacher_buffer_steps_ = 0;
   nlohmann::json record_ = nlohmann::json::object();
+  std::optional<rl::TrainingState> resumed_;
+  long long total_steps_ = 0;        ///< the run's length in env steps (0: not counted in env steps)
+  nlohmann::json profile_at_start_;  ///< to_json(profile_) once the preamble set it
+  std::string teacher_hash_;       ///< of the teacher checkpoint's bytes, checked on resume
+  nlohmann::json segments_ = nlohmann::json::array();  ///< the run's segments, this one last
 };
 
 // ---- the recipes --------------------------------------------------------------------------------

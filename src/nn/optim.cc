@@ -59,6 +59,25 @@ void Adam::set_learning_rate(double learning_rate) {
   config_.learning_rate = learning_rate;
 }
 
+void Adam::restore(std::vector<Eigen::MatrixXd> first, std::vector<Eigen::MatrixXd> second, long steps,
+                   const std::string& source) {
+  if (first.size() != parameters_.size() || second.size() != parameters_.size())
+    throw InputError(source + ": the optimiser state has " + std::to_string(first.size()) + " moments, the " +
+                     "network " + std::to_string(parameters_.size()) + " parameters");
+  for (size_t k = 0; k < parameters_.size(); ++k) {
+    const Matrix& value = parameters_[k].parameter->value;
+    for (const Eigen::MatrixXd* moment : {&first[k], &second[k]})
+      if (moment->rows() != value.rows() || moment->cols() != value.cols())
+        throw InputError(source + ": the optimiser moment of " + parameters_[k].name + " is " +
+                         std::to_string(moment->rows()) + " x " + std::to_string(moment->cols()) + ", the parameter " +
+                         std::to_string(value.rows()) + " x " + std::to_string(value.cols()));
+  }
+  if (steps < 0) throw InputError(source + ": the optimiser's step count " + std::to_string(steps) + " is negative");
+  first_moment_ = std::move(first);
+  second_moment_ = std::move(second);
+  steps_ = steps;
+}
+
 double global_grad_norm(const std::vector<NamedParameter>& parameters) {
   double sum = 0.0;
   for (const auto& p : parameters) sum += p.parameter->grad.cast<double>().squaredNorm();

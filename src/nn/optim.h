@@ -36,6 +36,14 @@ class Adam {
   /// Steps taken so far.
   long steps() const { return steps_; }
   const std::vector<NamedParameter>& parameters() const { return parameters_; }
+  /// The moments, one per parameter in parameters() order (what a resume state stores).
+  const std::vector<Eigen::MatrixXd>& first_moments() const { return first_moment_; }
+  const std::vector<Eigen::MatrixXd>& second_moments() const { return second_moment_; }
+  /// Replaces the moments and the step count with saved ones, so the next step() is the one the
+  /// saving optimiser would have taken. InputError (naming `source` and the parameter) if their
+  /// number or shapes differ from the parameters'.
+  void restore(std::vector<Eigen::MatrixXd> first, std::vector<Eigen::MatrixXd> second, long steps,
+               const std::string& source);
 
  private:
   std::vector<NamedParameter> parameters_;

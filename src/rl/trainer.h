@@ -22,6 +22,7 @@
 #include "rl/rollout.h"
 #include "rl/teacher_buffer.h"
 #include "rl/training_log.h"
+#include "rl/training_state.h"
 #include "rl/vec_env.h"
 
 namespace offroad::rl {
@@ -79,6 +80,21 @@ class PpoTrainer {
   /// Iterates until total_steps, appending each iteration to `log` and printing progress_line()
   /// to `progress` (either may be null).
   void train(TrainingLog* log, std::ostream* progress);
+
+  /// Sets the run's length (config().total_steps and the iteration count from it): a resumed run
+  /// extended with --total-steps. The learning-rate anneal then runs from the current iteration's
+  /// rate toward 0 at the new last iteration (lr * (1 - i / total_iterations()) from i on).
+  void set_total_steps(long long total_steps);
+
+  /// Everything that continues the training exactly, into a resume state (trainer_state.cc): the
+  /// policy and its normaliser, Adam's moments, the random streams, the counters, the episode
+  /// window, PPO+BC's minibatch cycle and the envs' replay records with a hash of each current
+  /// observation. The teacher data is not stored: the run refills it deterministically.
+  void save_state(TrainingState& state) const;
+  /// Puts the trainer (and its envs, by replay) back where save_state() was; set_teacher_data /
+  /// set_bc_data first. InputError naming the state's file if it does not fit the trainer or a
+  /// replayed observation differs from the saved one.
+  void restore_state(const TrainingState& state);
 
   long long total_iterations() const { return total_iterations_; }
   long long iteration() const { return iteration_; }

@@ -143,11 +143,16 @@ void write_learning_curve(const std::vector<IterationStats>& history, const std:
   write_file_atomic(file, std::string(png.begin(), png.end()));
 }
 
-TrainingLog::TrainingLog(const std::filesystem::path& csv_file) : out_(csv_file, AppendFile::Mode::truncate) {
+TrainingLog::TrainingLog(const std::filesystem::path& csv_file) : TrainingLog(csv_file, {}) {}
+
+TrainingLog::TrainingLog(const std::filesystem::path& csv_file, const std::vector<IterationStats>& kept)
+    : out_(csv_file, AppendFile::Mode::truncate), history_(kept) {
   const auto& keys = iteration_csv_keys();
-  std::string header;
-  for (size_t i = 0; i < keys.size(); ++i) header += (i ? "," : "") + keys[i];
-  out_.write(header + "\n");
+  std::string text;
+  for (size_t i = 0; i < keys.size(); ++i) text += (i ? "," : "") + keys[i];
+  text += "\n";
+  for (const IterationStats& stats : kept) text += iteration_csv_row(stats) + "\n";
+  out_.write(text);
 }
 
 void TrainingLog::append(const IterationStats& stats) {

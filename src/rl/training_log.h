@@ -57,6 +57,8 @@ class RecentEpisodes {
   /// stats' episodic_return, episodic_length and success_rate: the means over the kept episodes,
   /// NaN while none has finished.
   void summarise(IterationStats& stats) const;
+  /// The kept episodes, oldest first (what a resume state stores; add() them back in order).
+  const std::deque<EpisodeSummary>& episodes() const { return episodes_; }
 
  private:
   int window_;
@@ -91,6 +93,9 @@ class TrainingLog {
   /// Truncates `csv_file` and writes the header. Every write is checked: a failure throws
   /// InputError naming the file, and the rows already written stay whole.
   explicit TrainingLog(const std::filesystem::path& csv_file);
+  /// A resumed run's log: `csv_file` rewritten as the header and the rows of `kept` (the iterations
+  /// up to the resumed checkpoint; rows the stopped run wrote after it are dropped), then appended to.
+  TrainingLog(const std::filesystem::path& csv_file, const std::vector<IterationStats>& kept);
   void append(const IterationStats& stats);
   const std::vector<IterationStats>& history() const { return history_; }
 

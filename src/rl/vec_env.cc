@@ -84,18 +84,71 @@ ThreadedVecEnv::ThreadedVecEnv(std::vector<std::unique_ptr<Env>> envs, ThreadPoo
   }
 }
 
+std::vector<EnvReplay> VecEnv::replay_state() const {
+  throw InputError("this environment does not record its actions, so a run on it cannot be resumed");
+}
+
+ObservationBatch VecEnv::restore_replay(const std::vector<EnvReplay>&) {
+  throw InputError("this environment does not record its actions, so a run on it cannot be resumed");
+}
+
 EnvObservation ThreadedVecEnv::reset(int env, uint64_t seed) {
   Slot& slot = slots_.at(env);
-  slot = Slot{seed, 0, 0.0, 0};
+  slot = Slot{seed, 0, 0.0, 0, {}};
   return envs_[env]->reset(seed);
+}
+
+void ThreadedVecEnv::for_each_env(const std::function<void(int)>& body) {
+  if (pool_) {
+    pool_->parallel_for(envs_.size(), [&](size_t i, int) { body(static_cast<int>(i)); });
+  } else {
+    for (int i = 0; i < num_envs(); ++i) body(i);
+  }
 }
 
 ObservationBatch ThreadedVecEnv::reset_all(uint64_t seed) {
   if (!pool_) return VecEnv::reset_all(seed);
   ObservationBatch batch = ObservationBatch::zeros(layout(), num_envs());
-  pool_->parallel_for(envs_.size(), [&](size_t i, int) {
-    batch.set(static_cast<int>(i), reset(static_cast<int>(i), derive_seed(seed, {static_cast<uint64_t>(i)})));
+  for_each_env([&](int i) { batch.set(i, reset(i, derive_seed(seed, {static_cast<uint64_t>(i)}))); });
+  return batch;
+}
+
+std::vector<EnvReplay> ThreadedVecEnv::replay_state() const { return slots_; }
+
+ObservationBatch ThreadedVecEnv::restore_replay(const std::vector<EnvReplay>& replay) {
+  const int n = num_envs();
+  if (static_cast<int>(replay.size()) != n)
+    throw InputError("env replay: the state has " + std::to_string(replay.size()) + " envs, the run " +
+                     std::to_string(n));
+  for (int i = 0; i < n; ++i) {
+    const EnvReplay& r = replay[i];
+    if (r.length < 0 || r.actions.size() != static_cast<size_t>(r.length) * action_size_)
+      throw InputError("env replay: env " + std::to_string(i) + " has " + std::to_string(r.actions.size()) +
+                       " action values for " + std::to_string(r.length) + " steps of " +
+                       std::to_string(action_size_));
+  }
+  ObservationBatch batch = ObservationBatch::zeros(layout(), n);
+  std::vector<std::string> failures(n);
+  for_each_env([&](int i) {
+    const EnvReplay& r = replay[i];
+    EnvObservation observation = envs_[i]->reset(r.episodes == 0 ? r.seed : derive_seed(r.seed, {r.episodes}));
+    for (int t = 0; t < r.length; ++t) {
+      const std::vector<float> action(r.actions.begin() + static_cast<long>(t) * action_size_,
+                                      r.actions.begin() + static_cast<long>(t + 1) * action_size_);
+      EnvStep step = envs_[i]->step(action);
+      if (step.terminated || step.truncated) {
+        failures[i] = "env replay: env " + std::to_string(i) + "'s episode ended after " + std::to_string(t + 1) +
+                      " of its " + std::to_string(r.length) +
+                      " recorded steps (the state was written by another build or with other data)";
+        return;
+      }
+      observation = std::move(step.observation);
+    }
+    batch.set(i, observation);
   });
+  for (const std::string& failure : failures)
+    if (!failure.empty()) throw InputError(failure);
+  slots_ = replay;
   return batch;
 }
 
@@ -119,6 +172,7 @@ VecStep ThreadedVecEnv::step(const nn::Matrix& actions) {
     Slot& slot = slots_[i];
     slot.episode_return += result.reward;
     ++slot.length;
+    slot.actions.insert(slot.actions.end(), action.begin(), action.end());
     out.rewards[i] = result.reward;
     out.terminated[i] = result.terminated;
     out.truncated[i] = result.truncated && !result.terminated;
@@ -129,16 +183,13 @@ VecStep ThreadedVecEnv::step(const nn::Matrix& actions) {
       ++slot.episodes;
       slot.episode_return = 0.0;
       slot.length = 0;
+      slot.actions.clear();
       out.observations.set(i, envs_[i]->reset(derive_seed(slot.seed, {slot.episodes})));
     } else {
       out.observations.set(i, result.observation);
     }
   };
-  if (pool_) {
-    pool_->parallel_for(n, body);
-  } else {
-    for (int i = 0; i < n; ++i) body(i, 0);
-  }
+  for_each_env([&](int i) { body(i, 0); });
   for (int i = 0; i < n; ++i)
     if (ended[i]) out.finished.push_back(finished[i]);
   return out;

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -95,6 +96,19 @@ struct VecStep {
   std::vector<EpisodeSummary> finished;
 };
 
+/// Where one environment of a VecEnv stands, enough to put a fresh one back there exactly by
+/// deterministic replay: its current episode's reset seed follows from `seed` and `episodes` as the
+/// automatic reset derives it, and `actions` are the ones applied since that reset (action_size per
+/// step, in order). Physics, planners and observers are deterministic on one build, so resetting
+/// with that seed and stepping those actions reproduces the state bit for bit.
+struct EnvReplay {
+  uint64_t seed = 0;            ///< the seed the env was last reset with from outside (reset / reset_all)
+  uint64_t episodes = 0;        ///< episodes ended since
+  double episode_return = 0.0;  ///< of the current episode so far
+  int length = 0;               ///< steps of the current episode so far
+  std::vector<float> actions;
+};
+
 /// N environments stepped together.
 class VecEnv {
  public:
@@ -109,6 +123,12 @@ class VecEnv {
   /// Steps every env with its column of `actions` (action_size x num_envs); ended episodes are
   /// reset automatically with seeds derived from the reset seed and the episode count.
   virtual VecStep step(const nn::Matrix& actions) = 0;
+  /// Every env's EnvReplay (for a training run's resume state). The default throws InputError: a
+  /// VecEnv that does not record its actions cannot be resumed.
+  virtual std::vector<EnvReplay> replay_state() const;
+  /// Puts every env back where replay_state() saw it and returns the observations there. Throws
+  /// InputError if the count differs or a replayed episode ends early (the build or data differ).
+  virtual ObservationBatch restore_replay(const std::vector<EnvReplay>& replay);
 };
 
 /// A VecEnv over owned Env instances, stepped in parallel on a ThreadPool (or in the calling thread
@@ -126,15 +146,17 @@ class ThreadedVecEnv : public VecEnv {
   /// instead of making one more on the calling thread.
   ObservationBatch reset_all(uint64_t seed) override;
   VecStep step(const nn::Matrix& actions) override;
+  /// Each env's reset seed, episode count and the actions of its current episode, recorded as it steps.
+  std::vector<EnvReplay> replay_state() const override;
+  /// Resets each env to its current episode's seed and steps the recorded actions again (on the pool).
+  ObservationBatch restore_replay(const std::vector<EnvReplay>& replay) override;
   Env& env(int index) { return *envs_.at(index); }
 
  private:
-  struct Slot {
-    uint64_t seed = 0;
-    uint64_t episodes = 0;
-    double episode_return = 0.0;
-    int length = 0;
-  };
+  /// An env's EnvReplay, kept up to date by reset() and step().
+  using Slot = EnvReplay;
+  /// Runs body(i) for every env, on the pool when there is one.
+  void for_each_env(const std::function<void(int)>& body);
   std::vector<std::unique_ptr<Env>> envs_;
   std::vector<Slot> slots_;
   ThreadPool* pool_;

@@ -1,0 +1,310 @@
+#include "rl/training_state.h"
+
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "core/paths.h"
+#include "offroad/error.h"
+
+namespace offroad::rl {
+
+namespace {
+
+constexpr char kMagic[8] = {'O', 'F', 'R', 'D', 'R', 'S', 'U', 'M'};
+constexpr const char* kFormatName = "offroad-resume-state";
+constexpr size_t kPreambleBytes = 32;  // magic, header length, payload length, checksum
+
+void put_u64(std::string& out, uint64_t v) {
+  for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+}
+
+uint64_t get_u64(const std::string& bytes, size_t at) {
+  uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v |= static_cast<uint64_t>(static_cast<unsigned char>(bytes[at + i])) << (8 * i);
+  return v;
+}
+
+double number_or_nan(const JsonField& field) {
+  return field.raw().is_null() ? std::numeric_limits<double>::quiet_NaN() : field.number();
+}
+
+nlohmann::json nan_as_null(double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); }
+
+}  // namespace
+
+TrainingState::TrainingState() = default;
+
+TrainingState TrainingState::load(const std::filesystem::path& file) {
+  if (!std::filesystem::is_regular_file(file)) throw InputError(file.string() + ": no such resume state");
+  return parse(read_file(file), file.string());
+}
+
+void TrainingState::fail(const std::string& message) const { throw InputError(source_ + ": " + message); }
+
+TrainingState TrainingState::parse(const std::string& bytes, const std::string& name) {
+  TrainingState state;
+  state.source_ = name;
+  if (bytes.size() < kPreambleBytes)
+    state.fail("truncated or not a resume state (" + std::to_string(bytes.size()) + " bytes)");
+  if (std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0) state.fail("not a resume state (bad magic bytes)");
+  const uint64_t header_bytes = get_u64(bytes, 8), payload_bytes = get_u64(bytes, 16), checksum = get_u64(bytes, 24);
+  const size_t have = bytes.size() - kPreambleBytes;
+  if (header_bytes > have || payload_bytes > have - header_bytes)
+    state.fail("truncated: the header and payload need " + std::to_string(header_bytes) + " + " +
+               std::to_string(payload_bytes) + " bytes but only " + std::to_string(have) + " follow");
+  if (header_bytes + payload_bytes != have)
+    state.fail(std::to_string(have - header_bytes - payload_bytes) + " unexpected bytes after the payload");
+  if (hash_bytes(std::string_view(bytes).substr(kPreambleBytes)) != checksum)
+    state.fail("corrupted: the checksum of its contents does not match");
+
+  const JsonDocument doc = JsonDocument::parse(bytes.substr(kPreambleBytes, header_bytes), name);
+  const JsonField root = doc.root();
+  if (!root.is_object()) root.fail("the header must be a JSON object");
+  if (root["format"].string() != kFormatName) root["format"].fail("expected \"" + std::string(kFormatName) + "\"");
+  const long long version = root["format_version"].integer();
+  if (version != kTrainingStateFormatVersion)
+    root["format_version"].fail("format version " + std::to_string(version) + " is not supported (this build reads " +
+                                std::to_string(kTrainingStateFormatVersion) + ")");
+  if (!root["values"].is_object()) root["values"].fail("expected an object");
+  state.values_ = root["values"].raw();
+
+  const size_t payload = kPreambleBytes + header_bytes;
+  const auto range = [&](const JsonField& field, long long length) {
+    const long long offset = field.integer(0);
+    if (static_cast<unsigned long long>(offset) + static_cast<unsigned long long>(length) > payload_bytes)
+      field.fail("points past the payload's " + std::to_string(payload_bytes) + " bytes");
+    return payload + static_cast<size_t>(offset);
+  };
+  if (root.has("networks")) {
+    const JsonField networks = root["networks"];
+    const long long length = networks["bytes"].integer(0);
+    const size_t at = range(networks["offset"], length);
+    state.reader_ = std::make_shared<nn::CheckpointReader>(bytes.substr(at, length), name + " (networks)");
+  }
+  const JsonField arrays = root["arrays"];
+  if (!arrays.is_object()) arrays.fail("expected an object");
+  for (const auto& item : arrays.raw().items()) {
+    const JsonField entry = arrays[item.key()];
+    const long long count = entry["count"].integer(0, 1LL << 36);
+    const size_t at = range(entry["offset"], count * 8);
+    std::vector<double> values(count);
+    for (long long i = 0; i < count; ++i) values[i] = std::bit_cast<double>(get_u64(bytes, at + 8 * i));
+    state.arrays_.emplace(item.key(), std::move(values));
+  }
+  return state;
+}
+
+std::string TrainingState::serialize() const {
+  std::string payload;
+  nlohmann::json header = {{"format", kFormatName},
+                           {"format_version", kTrainingStateFormatVersion},
+                           {"values", values_},
+                           {"arrays", nlohmann::json::object()}};
+  if (writer_) {
+    const std::string networks = writer_->serialize();
+    header["networks"] = {{"offset", 0}, {"bytes", networks.size()}};
+    payload += networks;
+  }
+  for (const auto& [name, values] : arrays_) {
+    header["arrays"][name] = {{"offset", payload.size()}, {"count", values.size()}};
+    for (double v : values) put_u64(payload, std::bit_cast<uint64_t>(v));
+  }
+  const std::string text = header.dump();
+  std::string contents = text + payload;
+  std::string out(kMagic, sizeof kMagic);
+  put_u64(out, text.size());
+  put_u64(out, payload.size());
+  put_u64(out, hash_bytes(contents));
+  return out + contents;
+}
+
+void TrainingState::save(const std::filesystem::path& file) const { write_file_atomic(file, serialize()); }
+
+JsonField TrainingState::value(const std::string& key) const {
+  return JsonField(values_, source_, "values")[key];
+}
+
+nn::CheckpointWriter& TrainingState::networks() {
+  if (!writer_) writer_ = std::make_unique<nn::CheckpointWriter>(nn::TrainingMetadata{});
+  return *writer_;
+}
+
+const nn::CheckpointReader& TrainingState::loaded_networks() const {
+  if (!reader_) fail("holds no networks");
+  return *reader_;
+}
+
+void TrainingState::add_array(const std::string& name, std::vector<double> values) {
+  arrays_[name] = std::move(values);
+}
+
+const std::vector<double>& TrainingState::array(const std::string& name, long long expected_count) const {
+  const auto it = arrays_.find(name);
+  if (it == arrays_.end()) fail("holds no array \"" + name + "\"");
+  if (expected_count >= 0 && static_cast<long long>(it->second.size()) != expected_count)
+    fail("array \"" + name + "\" has " + std::to_string(it->second.size()) + " values, expected " +
+         std::to_string(expected_count));
+  return it->second;
+}
+
+nlohmann::json to_json(const RngState& state) {
+  return {{"words", {state.words[0], state.words[1], state.words[2], state.words[3]}},
+          {"spare", state.spare},
+          {"has_spare", state.has_spare}};
+}
+
+RngState rng_state_from_json(const JsonField& field) {
+  RngState state;
+  const JsonField words = field["words"];
+  if (words.size() != 4) words.fail("expected 4 words");
+  for (int k = 0; k < 4; ++k) state.words[k] = words.at(k).unsigned_integer();
+  state.spare = field["spare"].number();
+  state.has_spare = field["has_spare"].boolean();
+  return state;
+}
+
+void save_adam(TrainingState& state, const std::string& name, const nn::Adam& adam) {
+  const auto flatten = [](const std::vector<Eigen::MatrixXd>& moments) {
+    std::vector<double> out;
+    for (const Eigen::MatrixXd& m : moments) out.insert(out.end(), m.data(), m.data() + m.size());
+    return out;
+  };
+  state.values()[name] = {{"steps", adam.steps()}, {"parameters", adam.parameters().size()}};
+  state.add_array(name + ".first", flatten(adam.first_moments()));
+  state.add_array(name + ".second", flatten(adam.second_moments()));
+}
+
+void restore_adam(const TrainingState& state, const std::string& name, nn::Adam& adam) {
+  const JsonField field = state.value(name);
+  long long count = 0;
+  for (const nn::NamedParameter& p : adam.parameters()) count += p.parameter->value.size();
+  const auto split = [&](const std::vector<double>& flat) {
+    std::vector<Eigen::MatrixXd> out;
+    size_t at = 0;
+    for (const nn::NamedParameter& p : adam.parameters()) {
+      const Eigen::Index rows = p.parameter->value.rows(), cols = p.parameter->value.cols();
+      out.push_back(Eigen::Map<const Eigen::MatrixXd>(flat.data() + at, rows, cols));
+      at += static_cast<size_t>(rows * cols);
+    }
+    return out;
+  };
+  if (field["parameters"].integer(0) != static_cast<long long>(adam.parameters().size()))
+    field["parameters"].fail("the optimiser state has " + field["parameters"].raw().dump() + " parameters, the network " +
+                             std::to_string(adam.parameters().size()));
+  adam.restore(split(state.array(name + ".first", count)), split(state.array(name + ".second", count)),
+               static_cast<long>(field["steps"].integer(0)), state.source());
+}
+
+nlohmann::json to_json(const IterationStats& s) {
+  return {{"iteration", s.iteration},
+          {"env_steps", s.env_steps},
+          {"episodes", s.episodes},
+          {"episodic_return", nan_as_null(s.episodic_return)},
+          {"episodic_length", nan_as_null(s.episodic_length)},
+          {"success_rate", nan_as_null(s.success_rate)},
+          {"policy_loss", nan_as_null(s.policy_loss)},
+          {"value_loss", nan_as_null(s.value_loss)},
+          {"entropy", nan_as_null(s.entropy)},
+          {"tad_loss", nan_as_null(s.tad_loss)},
+          {"approx_kl", nan_as_null(s.approx_kl)},
+          {"clip_fraction", nan_as_null(s.clip_fraction)},
+          {"explained_variance", nan_as_null(s.explained_variance)},
+          {"learning_rate", nan_as_null(s.learning_rate)},
+          {"student_minibatches", s.student_minibatches},
+          {"teacher_minibatches", s.teacher_minibatches},
+          {"steps_per_second", nan_as_null(s.steps_per_second)},
+          {"wall_time_s", nan_as_null(s.wall_time_s)},
+          {"bc_loss", nan_as_null(s.bc_loss)},
+          {"q_loss", nan_as_null(s.q_loss)},
+          {"alpha", nan_as_null(s.alpha)},
+          {"teacher_sample_fraction", nan_as_null(s.teacher_sample_fraction)}};
+}
+
+IterationStats iteration_stats_from_json(const JsonField& f) {
+  IterationStats s;
+  s.iteration = f["iteration"].integer(0);
+  s.env_steps = f["env_steps"].integer(0);
+  s.episodes = f["episodes"].integer(0);
+  s.episodic_return = number_or_nan(f["episodic_return"]);
+  s.episodic_length = number_or_nan(f["episodic_length"]);
+  s.success_rate = number_or_nan(f["success_rate"]);
+  s.policy_loss = number_or_nan(f["policy_loss"]);
+  s.value_loss = number_or_nan(f["value_loss"]);
+  s.entropy = number_or_nan(f["entropy"]);
+  s.tad_loss = number_or_nan(f["tad_loss"]);
+  s.approx_kl = number_or_nan(f["approx_kl"]);
+  s.clip_fraction = number_or_nan(f["clip_fraction"]);
+  s.explained_variance = number_or_nan(f["explained_variance"]);
+  s.learning_rate = number_or_nan(f["learning_rate"]);
+  s.student_minibatches = static_cast<int>(f["student_minibatches"].integer(0));
+  s.teacher_minibatches = static_cast<int>(f["teacher_minibatches"].integer(0));
+  s.steps_per_second = number_or_nan(f["steps_per_second"]);
+  s.wall_time_s = number_or_nan(f["wall_time_s"]);
+  s.bc_loss = number_or_nan(f["bc_loss"]);
+  s.q_loss = number_or_nan(f["q_loss"]);
+  s.alpha = number_or_nan(f["alpha"]);
+  s.teacher_sample_fraction = number_or_nan(f["teacher_sample_fraction"]);
+  return s;
+}
+
+nlohmann::json to_json(const std::deque<EpisodeSummary>& episodes) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const EpisodeSummary& e : episodes)
+    out.push_back({{"env", e.env},
+                   {"return", e.episode_return},
+                   {"length", e.length},
+                   {"success", e.success},
+                   {"terminated", e.terminated}});
+  return out;
+}
+
+std::vector<EpisodeSummary> episodes_from_json(const JsonField& field) {
+  std::vector<EpisodeSummary> out;
+  for (size_t i = 0; i < field.size(); ++i) {
+    const JsonField e = field.at(i);
+    out.push_back({static_cast<int>(e["env"].integer(0)), e["return"].number(), static_cast<int>(e["length"].integer(0)),
+                   e["success"].boolean(), e["terminated"].boolean()});
+  }
+  return out;
+}
+
+void save_env_replay(TrainingState& state, const std::string& name, const std::vector<EnvReplay>& replay) {
+  nlohmann::json envs = nlohmann::json::array();
+  for (size_t i = 0; i < replay.size(); ++i) {
+    const EnvReplay& r = replay[i];
+    envs.push_back({{"seed", r.seed}, {"episodes", r.episodes}, {"episode_return", r.episode_return}, {"length", r.length}});
+    state.add_array(name + "." + std::to_string(i), std::vector<double>(r.actions.begin(), r.actions.end()));
+  }
+  state.values()[name] = envs;
+}
+
+std::vector<EnvReplay> env_replay_from_state(const TrainingState& state, const std::string& name) {
+  const JsonField envs = state.value(name);
+  std::vector<EnvReplay> out;
+  for (size_t i = 0; i < envs.size(); ++i) {
+    const JsonField e = envs.at(i);
+    EnvReplay r;
+    r.seed = e["seed"].unsigned_integer();
+    r.episodes = e["episodes"].unsigned_integer();
+    r.episode_return = e["episode_return"].number();
+    r.length = static_cast<int>(e["length"].integer(0));
+    const std::vector<double>& actions = state.array(name + "." + std::to_string(i));
+    r.actions.assign(actions.begin(), actions.end());
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+uint64_t observation_hash(const ObservationBatch& batch, int column) {
+  uint64_t h = 0;
+  for (const nn::Matrix* part : {&batch.vector, &batch.image, &batch.privileged}) {
+    if (part->rows() == 0) continue;
+    const char* data = reinterpret_cast<const char*>(part->col(column).data());
+    h ^= hash_bytes(std::string_view(data, sizeof(float) * part->rows())) + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
+  }
+  return h;
+}
+
+}  // namespace offroad::rl
