@@ -197,29 +197,32 @@ void restore_adam(const TrainingState& state, const std::string& name, nn::Adam&
                static_cast<long>(field["steps"].integer(0)), state.source());
 }
 
+namespace {
+// IterationStats' real-valued fields, by their names in the state (NaN stored as null)
+struct RealField {
+  const char* name;
+  double IterationStats::*member;
+};
+constexpr RealField kRealFields[] = {
+    {"episodic_return", &IterationStats::episodic_return}, {"episodic_length", &IterationStats::episodic_length},
+    {"success_rate", &IterationStats::success_rate},       {"policy_loss", &IterationStats::policy_loss},
+    {"value_loss", &IterationStats::value_loss},           {"entropy", &IterationStats::entropy},
+    {"tad_loss", &IterationStats::tad_loss},               {"approx_kl", &IterationStats::approx_kl},
+    {"clip_fraction", &IterationStats::clip_fraction},     {"explained_variance", &IterationStats::explained_variance},
+    {"learning_rate", &IterationStats::learning_rate},     {"steps_per_second", &IterationStats::steps_per_second},
+    {"wall_time_s", &IterationStats::wall_time_s},         {"bc_loss", &IterationStats::bc_loss},
+    {"q_loss", &IterationStats::q_loss},                   {"alpha", &IterationStats::alpha},
+    {"teacher_sample_fraction", &IterationStats::teacher_sample_fraction}};
+}  // namespace
+
 nlohmann::json to_json(const IterationStats& s) {
-  return {{"iteration", s.iteration},
-          {"env_steps", s.env_steps},
-          {"episodes", s.episodes},
-          {"episodic_return", nan_as_null(s.episodic_return)},
-          {"episodic_length", nan_as_null(s.episodic_length)},
-          {"success_rate", nan_as_null(s.success_rate)},
-          {"policy_loss", nan_as_null(s.policy_loss)},
-          {"value_loss", nan_as_null(s.value_loss)},
-          {"entropy", nan_as_null(s.entropy)},
-          {"tad_loss", nan_as_null(s.tad_loss)},
-          {"approx_kl", nan_as_null(s.approx_kl)},
-          {"clip_fraction", nan_as_null(s.clip_fraction)},
-          {"explained_variance", nan_as_null(s.explained_variance)},
-          {"learning_rate", nan_as_null(s.learning_rate)},
-          {"student_minibatches", s.student_minibatches},
-          {"teacher_minibatches", s.teacher_minibatches},
-          {"steps_per_second", nan_as_null(s.steps_per_second)},
-          {"wall_time_s", nan_as_null(s.wall_time_s)},
-          {"bc_loss", nan_as_null(s.bc_loss)},
-          {"q_loss", nan_as_null(s.q_loss)},
-          {"alpha", nan_as_null(s.alpha)},
-          {"teacher_sample_fraction", nan_as_null(s.teacher_sample_fraction)}};
+  nlohmann::json out = {{"iteration", s.iteration},
+                        {"env_steps", s.env_steps},
+                        {"episodes", s.episodes},
+                        {"student_minibatches", s.student_minibatches},
+                        {"teacher_minibatches", s.teacher_minibatches}};
+  for (const RealField& field : kRealFields) out[field.name] = nan_as_null(s.*field.member);
+  return out;
 }
 
 IterationStats iteration_stats_from_json(const JsonField& f) {
@@ -227,25 +230,9 @@ IterationStats iteration_stats_from_json(const JsonField& f) {
   s.iteration = f["iteration"].integer(0);
   s.env_steps = f["env_steps"].integer(0);
   s.episodes = f["episodes"].integer(0);
-  s.episodic_return = number_or_nan(f["episodic_return"]);
-  s.episodic_length = number_or_nan(f["episodic_length"]);
-  s.success_rate = number_or_nan(f["success_rate"]);
-  s.policy_loss = number_or_nan(f["policy_loss"]);
-  s.value_loss = number_or_nan(f["value_loss"]);
-  s.entropy = number_or_nan(f["entropy"]);
-  s.tad_loss = number_or_nan(f["tad_loss"]);
-  s.approx_kl = number_or_nan(f["approx_kl"]);
-  s.clip_fraction = number_or_nan(f["clip_fraction"]);
-  s.explained_variance = number_or_nan(f["explained_variance"]);
-  s.learning_rate = number_or_nan(f["learning_rate"]);
   s.student_minibatches = static_cast<int>(f["student_minibatches"].integer(0));
   s.teacher_minibatches = static_cast<int>(f["teacher_minibatches"].integer(0));
-  s.steps_per_second = number_or_nan(f["steps_per_second"]);
-  s.wall_time_s = number_or_nan(f["wall_time_s"]);
-  s.bc_loss = number_or_nan(f["bc_loss"]);
-  s.q_loss = number_or_nan(f["q_loss"]);
-  s.alpha = number_or_nan(f["alpha"]);
-  s.teacher_sample_fraction = number_or_nan(f["teacher_sample_fraction"]);
+  for (const RealField& field : kRealFields) s.*field.member = number_or_nan(f[field.name]);
   return s;
 }
 
