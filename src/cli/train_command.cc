@@ -45,10 +45,10 @@ void add_train_command(CLI::App& app) {
                   resumable + ": continue the run in this folder from its last checkpoint (resume/state.ckpt) with "
                               "the options it was started with; the continued run equals an uninterrupted one");
   add_integer_option<long long>(cmd, "--total-steps", options->total_steps, 1, 1'000'000'000'000LL,
-                                "the run's length in env steps (PPO and SAC methods; 0: the profile's); with "
+                                "the run's length in env steps (PPO and SAC methods; unset: the profile's); with "
                                 "--resume, train the run further to N steps");
   add_integer_option<int>(cmd, "--checkpoint-every", options->checkpoint_every, 1, 1'000'000,
-                          "iterations between checkpoints and resume states (0: the profile's, or the resumed "
+                          "iterations between checkpoints and resume states (unset: the profile's, or the resumed "
                           "run's)");
   cmd->add_option("--teacher", *teacher,
                   teacher_guided + ": teacher checkpoint (default baselines/teacher/seed0/policy.ckpt: every "

@@ -77,10 +77,14 @@ TEST(OutputSafety, AFolderHoldingARunIsContinuedOrReplacedOnlyWhenAsked) {
   write_file_atomic(dir / "table" / "table_run.json", R"({"kind": "table", "name": "table", "rows": [{}]})");
   expect_input_error(run("table --rows straight --routes 1 --out " + (dir / "table").string()),
                      "holds an unfinished table \"table\" of 1 row; continue it with --resume");
-  // a training folder (train has no --resume: only --overwrite is offered)
+  // a training folder: a method that resumes is offered --resume and --overwrite, one that does not
+  // only --overwrite
   write_file_atomic(dir / "train" / "run.json", R"({"method": "teacher", "seed": 0, "env_steps": 4096})");
   const CommandResult train = run("train teacher --profile quick --out " + (dir / "train").string());
-  expect_input_error(train, "holds a training of \"teacher\" seed 0 (4096 env steps); replace it with --overwrite");
+  expect_input_error(train, "holds a training of \"teacher\" seed 0 (4096 env steps); continue it with --resume " +
+                                (dir / "train").string() + ", or replace it with --overwrite");
+  const CommandResult bc = run("train bc --profile quick --out " + (dir / "train").string());
+  expect_input_error(bc, "holds a training of \"teacher\" seed 0 (4096 env steps); replace it with --overwrite");
   EXPECT_FALSE(fs::exists(dir / "train" / "policy.ckpt"));
 }
 
