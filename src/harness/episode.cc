@@ -43,6 +43,8 @@ const std::vector<RecordField>& record_fields() {
       {"detail", &R::detail, 0, 0, false, true},
       {"completion", &R::completion, 0.0, 1.0},
       {"route_length_m", &R::route_length_m, 0.0, kNone},
+      {"corridor_progress_m", &R::corridor_progress_m, -1.0, kNone, false, true},
+      {"min_goal_distance_m", &R::min_goal_distance_m, -1.0, kNone, false, true},
       {"distance_m", &R::distance_m, 0.0, kNone},
       {"duration_s", &R::duration_s, 0.0, kNone},
       {"mean_speed", &R::mean_speed, 0.0, kNone},
@@ -64,11 +66,6 @@ nlohmann::json EpisodeRecord::deterministic_json() const {
   for (const RecordField& field : record_fields())
     if (field.timing) j.erase(field.key);
   return j;
-}
-
-double episode_completion(Outcome outcome, double max_progress, double route_length) {
-  if (outcome == Outcome::success) return 1.0;
-  return std::clamp(max_progress / std::max(route_length, 1e-9), 0.0, 1.0);
 }
 
 namespace {
@@ -230,7 +227,10 @@ EpisodeRecord run_episode(const Route& route, std::shared_ptr<const Terrain> ter
   record.trajectory.push_back(world.state().pose.position());
   record.outcome = outcome;
   record.detail = detail;
-  record.completion = episode_completion(outcome, world.max_progress(), record.route_length_m);
+  // the World's own outcome is none when the controller ended the episode: completion from `outcome`
+  record.completion = world.completion_tracker().completion(outcome);
+  record.corridor_progress_m = world.completion_tracker().corridor_progress();
+  record.min_goal_distance_m = world.completion_tracker().min_goal_distance();
   record.distance_m = world.distance_driven();
   record.duration_s = world.time();
   record.mean_speed = record.duration_s > 0 ? record.distance_m / record.duration_s : 0.0;

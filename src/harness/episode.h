@@ -26,8 +26,13 @@ struct EpisodeRecord {
   uint64_t seed = 0;
   Outcome outcome = Outcome::none;
   std::string detail;              ///< why it ended (the MuJoCo warning, the controller's exception, ...)
-  double completion = 0.0;         ///< furthest progress / route length; 1.0 on success
+  double completion = 0.0;         ///< the completion metric (docs/metrics.md); 1.0 on success only
   double route_length_m = 0.0;
+  /// Furthest arc length along the reference path reached within its corridor (CompletionTracker);
+  /// -1 in records of older runs, which did not keep it.
+  double corridor_progress_m = -1.0;
+  /// Closest approach of the chassis to the goal, metres; -1 in records of older runs.
+  double min_goal_distance_m = -1.0;
   double distance_m = 0.0;         ///< distance driven
   double duration_s = 0.0;         ///< simulated time
   double mean_speed = 0.0;         ///< distance_m / duration_s
@@ -62,10 +67,6 @@ struct RecordField {
 };
 /// Every field of an episode record, in the order records are read (the first bad one is named).
 const std::vector<RecordField>& record_fields();
-
-/// EpisodeRecord::completion of an episode that reached `max_progress` metres along a route of
-/// `route_length` metres and ended with `outcome` (none while it runs): 1.0 on success.
-double episode_completion(Outcome outcome, double max_progress, double route_length);
 
 nlohmann::json to_json(const EpisodeRecord& record);
 /// Parses a record written by to_json. Throws InputError naming `where` and the field.

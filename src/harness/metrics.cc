@@ -3,59 +3,31 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <tuple>
+
+#include "core/random.h"
 
 namespace offroad {
 
 namespace {
 constexpr double kZ95 = 1.959963984540054;
-
-// Two-sided 97.5% quantile of Student's t with `dof` degrees of freedom: exact table for small dof,
-// the Cornish-Fisher expansion beyond (error < 1e-4 for dof > 30).
-double t_quantile_975(int dof) {
-  static const double table[] = {0,      12.7062, 4.3027, 3.1824, 2.7764, 2.5706, 2.4469, 2.3646, 2.3060, 2.2622,
-                                 2.2281, 2.2010,  2.1788, 2.1604, 2.1448, 2.1314, 2.1199, 2.1098, 2.1009, 2.0930,
-                                 2.0860, 2.0796,  2.0739, 2.0687, 2.0639, 2.0595, 2.0555, 2.0518, 2.0484, 2.0452,
-                                 2.0423};
-  if (dof <= 0) return INFINITY;
-  if (dof <= 30) return table[dof];
-  const double z = kZ95, z3 = z * z * z, z5 = z3 * z * z;
-  const double n = dof;
-  return z + (z3 + z) / (4 * n) + (5 * z5 + 16 * z3 + 3 * z) / (96 * n * n);
-}
 }  // namespace
+
+std::pair<double, double> wilson_interval(double p, int n) {
+  if (n <= 0) return {0.0, 1.0};
+  const double z2 = kZ95 * kZ95;
+  const double denom = 1.0 + z2 / n;
+  const double centre = (p + z2 / (2.0 * n)) / denom;
+  const double half = kZ95 * std::sqrt(p * (1.0 - p) / n + z2 / (4.0 * n * n)) / denom;
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
 
 Estimate proportion_estimate(int successes, int n) {
   Estimate e;
   e.n = n;
   if (n <= 0) return e;
-  const double p = static_cast<double>(successes) / n;
-  const double z2 = kZ95 * kZ95;
-  const double denom = 1.0 + z2 / n;
-  const double centre = (p + z2 / (2.0 * n)) / denom;
-  const double half = kZ95 * std::sqrt(p * (1.0 - p) / n + z2 / (4.0 * n * n)) / denom;
-  e.mean = p;
-  e.low = std::max(0.0, centre - half);
-  e.high = std::min(1.0, centre + half);
-  return e;
-}
-
-Estimate mean_estimate(const std::vector<double>& values, double lower, double upper) {
-  Estimate e;
-  e.n = static_cast<int>(values.size());
-  if (values.empty()) return e;
-  double sum = 0.0;
-  for (double v : values) sum += v;
-  e.mean = sum / e.n;
-  if (e.n == 1) {
-    e.low = e.high = e.mean;
-    return e;
-  }
-  double ss = 0.0;
-  for (double v : values) ss += (v - e.mean) * (v - e.mean);
-  const double sd = std::sqrt(ss / (e.n - 1));
-  const double half = t_quantile_975(e.n - 1) * sd / std::sqrt(static_cast<double>(e.n));
-  e.low = std::max(lower, e.mean - half);
-  e.high = std::min(upper, e.mean + half);
+  e.mean = static_cast<double>(successes) / n;
+  std::tie(e.low, e.high) = wilson_interval(e.mean, n);
   return e;
 }
 
@@ -89,25 +61,98 @@ size_t metric_index(const std::string& key) {
 
 const Estimate& Metrics::operator[](const std::string& key) const { return estimates.at(metric_index(key)); }
 
-Estimate compute_metric(const MetricSpec& spec, const std::vector<EpisodeRecord>& records) {
-  std::vector<double> values;
-  for (const auto& r : records)
-    if (!spec.counts || spec.counts(r)) values.push_back(spec.value(r));
-  if (spec.kind == MetricSpec::Kind::mean) return mean_estimate(values, spec.lower, spec.upper);
-  int ones = 0;
-  for (double v : values) ones += v == 1.0;
-  return proportion_estimate(ones, static_cast<int>(values.size()));
+namespace {
+// The q-quantile of sorted values, interpolating linearly between order statistics.
+double quantile(const std::vector<double>& sorted, double q) {
+  const double h = q * static_cast<double>(sorted.size() - 1);
+  const size_t i = static_cast<size_t>(std::floor(h));
+  if (i + 1 >= sorted.size()) return sorted.back();
+  return sorted[i] + (h - static_cast<double>(i)) * (sorted[i + 1] - sorted[i]);
+}
+}  // namespace
+
+Estimate compute_metric(const MetricSpec& spec, const RunRecords& runs, const BootstrapOptions& options) {
+  // the routes, in name order (so that the record order does not matter), and per run and route
+  // the sum and count of the episodes' values
+  std::map<std::string, size_t> route_index;
+  for (const auto& records : runs)
+    for (const auto& r : records)
+      if (!spec.counts || spec.counts(r)) route_index.emplace(r.suite + "/" + r.route, 0);
+  size_t next = 0;
+  for (auto& [name, index] : route_index) index = next++;
+  const size_t run_count = runs.size(), route_count = route_index.size();
+  std::vector<double> sum(run_count * route_count, 0.0), count(run_count * route_count, 0.0);
+  Estimate e;
+  double total = 0.0;
+  for (size_t v = 0; v < run_count; ++v)
+    for (const auto& r : runs[v])
+      if (!spec.counts || spec.counts(r)) {
+        const size_t cell = v * route_count + route_index.at(r.suite + "/" + r.route);
+        const double value = spec.value(r);
+        sum[cell] += value;
+        count[cell] += 1.0;
+        total += value;
+        ++e.n;
+      }
+  e.routes = static_cast<int>(route_count);
+  if (e.n == 0) return e;
+  e.mean = total / e.n;
+
+  // crossed resampling: each replicate draws the runs and the routes with replacement, the same
+  // routes for every run; its statistic is the pooled mean of the drawn cells' episodes
+  Rng rng(options.seed);
+  std::vector<double> run_weight(run_count), route_weight(route_count), replicates;
+  replicates.reserve(options.resamples);
+  for (int b = 0; b < options.resamples; ++b) {
+    std::fill(run_weight.begin(), run_weight.end(), 0.0);
+    std::fill(route_weight.begin(), route_weight.end(), 0.0);
+    for (size_t i = 0; i < run_count; ++i) run_weight[rng.below(run_count)] += 1.0;
+    for (size_t i = 0; i < route_count; ++i) route_weight[rng.below(route_count)] += 1.0;
+    double num = 0.0, den = 0.0;
+    for (size_t v = 0; v < run_count; ++v) {
+      if (run_weight[v] == 0.0) continue;
+      for (size_t k = 0; k < route_count; ++k) {
+        const double w = run_weight[v] * route_weight[k];
+        num += w * sum[v * route_count + k];
+        den += w * count[v * route_count + k];
+      }
+    }
+    if (den > 0) replicates.push_back(num / den);  // a draw of only episode-less cells has no value
+  }
+  if (replicates.empty()) {
+    e.low = e.high = e.mean;
+  } else {
+    std::sort(replicates.begin(), replicates.end());
+    e.low = std::max(spec.lower, quantile(replicates, 0.025));
+    e.high = std::min(spec.upper, quantile(replicates, 0.975));
+  }
+  if (spec.kind == MetricSpec::Kind::proportion) {
+    // at least the Wilson interval of the routes as independent trials: the bootstrap's is empty
+    // when every route agrees (0 of n, n of n)
+    const auto [low, high] = wilson_interval(e.mean, e.routes);
+    e.low = std::min(e.low, low);
+    e.high = std::max(e.high, high);
+  }
+  return e;
 }
 
-Metrics compute_metrics(const std::vector<EpisodeRecord>& records) {
+Metrics compute_metrics(const RunRecords& runs, const BootstrapOptions& options) {
   Metrics m;
-  m.episodes = static_cast<int>(records.size());
-  for (const auto& r : records) m.outcomes[outcome_name(r.outcome)]++;
-  for (const MetricSpec& spec : metric_specs()) m.estimates.push_back(compute_metric(spec, records));
+  for (const auto& records : runs) {
+    m.episodes += static_cast<int>(records.size());
+    for (const auto& r : records) m.outcomes[outcome_name(r.outcome)]++;
+  }
+  for (const MetricSpec& spec : metric_specs()) m.estimates.push_back(compute_metric(spec, runs, options));
   return m;
 }
 
-nlohmann::json to_json(const Estimate& e) { return {{"mean", e.mean}, {"low", e.low}, {"high", e.high}, {"n", e.n}}; }
+Metrics compute_metrics(const std::vector<EpisodeRecord>& records, const BootstrapOptions& options) {
+  return compute_metrics(RunRecords{records}, options);
+}
+
+nlohmann::json to_json(const Estimate& e) {
+  return {{"mean", e.mean}, {"low", e.low}, {"high", e.high}, {"n", e.n}, {"routes", e.routes}};
+}
 
 nlohmann::json to_json(const Metrics& m) {
   nlohmann::json outcomes = nlohmann::json::object();

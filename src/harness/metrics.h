@@ -1,9 +1,12 @@
 // The benchmark's metrics (docs/metrics.md): per group of episodes, each metric of metric_specs()
-// (success rate, completion, mean speed, time per decision) with a 95% confidence interval.
+// (success rate, completion, mean speed, time per decision) with a 95% confidence interval from a
+// cluster bootstrap whose unit is the route (and, for a learned row, the training seed too).
 #pragma once
 
 #include <map>
+#include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -17,21 +20,22 @@ struct Estimate {
   double mean = 0.0;
   double low = 0.0;
   double high = 0.0;
-  int n = 0;
+  int n = 0;       ///< episodes counted
+  int routes = 0;  ///< routes among them: the bootstrap's unit (repeats of a route are one unit)
 };
 
 /// Wilson score interval for a proportion: `successes` of `n`.
 Estimate proportion_estimate(int successes, int n);
-/// Mean with a Student-t interval; `lower`/`upper` clamp the interval to the variable's range.
-Estimate mean_estimate(const std::vector<double>& values, double lower = -1e300, double upper = 1e300);
+/// The Wilson score interval of a share `p` observed over `n` independent units, as [low, high].
+std::pair<double, double> wilson_interval(double p, int n);
 
 /// One metric of docs/metrics.md, declared once: how it is computed from the records and how the
 /// evaluation's text table and the comparison table's MD and CSV files show it. Adding a metric is
 /// a row of metric_specs() (and its docs); everything else follows from the list.
 struct MetricSpec {
   enum class Kind {
-    proportion,  ///< share of the counted episodes whose value is 1, Wilson interval
-    mean,        ///< mean over the counted episodes, Student-t interval clamped to [lower, upper]
+    proportion,  ///< share of the counted episodes whose value is 1; interval at least the routes' Wilson one
+    mean,        ///< mean over the counted episodes
   };
   /// Where the comparison table puts it.
   enum class Column {
@@ -48,7 +52,7 @@ struct MetricSpec {
   int table_precision;      ///< decimals in the MD table
   Kind kind;
   Column column;
-  double lower, upper;      ///< the variable's range, the interval's clamp (mean)
+  double lower, upper;      ///< the variable's range, the interval's clamp
   /// The episode's value (1 or 0 for a proportion).
   double (*value)(const EpisodeRecord&);
   /// Whether the episode counts (null: every episode does).
@@ -66,10 +70,25 @@ struct Metrics {
   const Estimate& operator[](const std::string& key) const;
 };
 
-/// Metrics over a set of episode records.
-Metrics compute_metrics(const std::vector<EpisodeRecord>& records);
-/// One metric over a set of records.
-Estimate compute_metric(const MetricSpec& spec, const std::vector<EpisodeRecord>& records);
+/// The cluster bootstrap's settings (docs/metrics.md, "Intervals").
+struct BootstrapOptions {
+  int resamples = 2000;
+  /// Fixed, so that the same records give the same intervals on any machine.
+  uint64_t seed = 0x6f666672'6f616462ULL;
+};
+
+/// The episodes of a table cell or an evaluation, grouped by run: one group per training seed of a
+/// learned row, a single group otherwise. Within a group a route may have several episodes
+/// (repeats); routes are named by suite and route id.
+using RunRecords = std::vector<std::vector<EpisodeRecord>>;
+
+/// Metrics over the episodes of one run (an evaluation: its routes are the bootstrap's unit).
+Metrics compute_metrics(const std::vector<EpisodeRecord>& records, const BootstrapOptions& options = {});
+/// Metrics over several runs of the same routes (a learned row's seeds): the point estimates pool
+/// every episode, the intervals resample seeds and routes as a crossed design.
+Metrics compute_metrics(const RunRecords& runs, const BootstrapOptions& options = {});
+/// One metric over a set of runs, as compute_metrics computes it.
+Estimate compute_metric(const MetricSpec& spec, const RunRecords& runs, const BootstrapOptions& options = {});
 
 nlohmann::json to_json(const Estimate& e);
 nlohmann::json to_json(const Metrics& m);

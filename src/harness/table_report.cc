@@ -42,9 +42,8 @@ std::string unusable_row_reason(const std::vector<EpisodeRecord>& records) {
 }
 
 nlohmann::json table_cell_json(const std::vector<TableRowRun>& runs, const std::vector<std::vector<EpisodeRecord>>& per_run) {
-  std::vector<EpisodeRecord> pooled;
-  for (const auto& records : per_run) pooled.insert(pooled.end(), records.begin(), records.end());
-  nlohmann::json j = to_json(compute_metrics(pooled));
+  // the interval resamples the routes, and a learned row's seeds with them (docs/metrics.md)
+  nlohmann::json j = to_json(compute_metrics(per_run));
   if (runs.empty() || !runs.front().seed) return j;
   nlohmann::json seeds = {{"count", runs.size()}, {"seed", nlohmann::json::array()}};
   std::vector<Metrics> each;
@@ -75,9 +74,11 @@ std::string write_table_files(const nlohmann::json& table, const std::filesystem
      << "- revision `" << run["git_revision"].get<std::string>() << "`, " << run["date"].get<std::string>() << "\n"
      << "- machine: " << run["machine"].get<std::string>() << "\n"
      << "- command: `" << run["command"].get<std::string>() << "`\n"
-     << "- " << repeats << " episode(s) per route; intervals are 95% (Wilson for sr, Student-t otherwise); "
-     << "a learned row with several seeds shows the mean ± std across seeds, then the interval over all its "
-     << "episodes (routes x seeds); paper numbers (BeamNG) in parentheses: compare shapes, not values.\n\n";
+     << "- " << repeats << " episode(s) per route; intervals are 95% cluster-bootstrap intervals with the route as "
+     << "the unit (repeats of a route are one unit; sr's is at least the Wilson interval over the routes); "
+     << "a learned row with several seeds shows the mean ± std across seeds, then the interval resampling "
+     << "seeds and routes together (docs/metrics.md); paper numbers (BeamNG) in parentheses: compare shapes, "
+     << "not values.\n\n";
   // the columns follow metric_specs(): its per-suite metrics for each suite, then the row means
   std::vector<const MetricSpec*> per_suite, row_mean;
   for (const MetricSpec& spec : metric_specs())

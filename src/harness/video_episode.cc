@@ -102,7 +102,7 @@ HudInfo hud_info(const World& world, const Action& action, const Controller& con
   hud.speed = s.speed;
   hud.steer = action.steer;
   hud.throttle = action.throttle;
-  hud.completion = episode_completion(world.outcome(), world.max_progress(), world.route().length());
+  hud.completion = world.completion();
   hud.controller = controller.name();
   hud.route = world.route().id;
   hud.outcome = world.outcome() != Outcome::none ? outcome_name(world.outcome()) : "";

@@ -23,8 +23,6 @@ constexpr double kEdgeMargin = 2.0;           // out_of_bounds when the chassis 
 constexpr double kCollisionGap = 0.5;         // s without contact before touching an obstacle again is new
 constexpr double kSettleTime = 1.5;           // s of braked settling when the start state is built
 constexpr double kDirectionSpeed = 0.3;       // m/s: below this, throttle < 0 reverses instead of braking
-constexpr double kRouteWindowBack = 10.0;     // m behind the current progress searched by the projection
-constexpr double kRouteWindowAhead = 15.0;    // m ahead of it
 
 uint64_t next_world_serial() {
   static std::atomic<uint64_t> serials{0};
@@ -232,6 +230,7 @@ struct World::Impl {
   double brake_level = -1.0;   // frictionloss currently written, N m (-1: unknown)
   Vec2 last_position;
   std::optional<OutcomeRules> rules;  // made once the route and terrain are validated
+  std::optional<CompletionTracker> completion;  // made with `path`
   std::vector<double> last_contact_time;                   // per obstacle
 
   void set_brake(mjModel* m, double torque) {
@@ -360,6 +359,7 @@ World::World(const Route& route, std::shared_ptr<const Terrain> terrain, const W
     std::vector<Vec2> path = route_.reference_path;
     if (path.size() < 2) path = {route_.start.position(), route_.goal};
     im.path = Polyline(std::move(path));
+    im.completion.emplace(im.path, route_.goal, route_.goal_radius);
 
     // the start state: placed on the ground, then settled with the brakes on
     mj_resetData(m, data_);
@@ -456,15 +456,20 @@ void World::reset(uint64_t /*seed*/) {
   outcome_ = Outcome::none;
   const Vec2 p{data_->qpos[im.free_qpos], data_->qpos[im.free_qpos + 1]};
   im.last_position = p;
-  progress_ = max_progress_ = im.path.project(p, 0.0, kRouteWindowAhead);
+  progress_ = max_progress_ = im.path.project(p, 0.0, kProgressWindowAhead);
   distance_driven_ = 0;
   max_abs_roll_ = max_abs_pitch_ = 0;
   collisions_ = 0;
   im.rules->reset(max_progress_);
+  im.completion->reset(p);
   std::fill(im.last_contact_time.begin(), im.last_contact_time.end(), -std::numeric_limits<double>::infinity());
 }
 
 double World::time() const { return data_->time; }
+
+const CompletionTracker& World::completion_tracker() const { return *impl_->completion; }
+
+double World::completion() const { return impl_->completion->completion(outcome_); }
 
 StepResult World::step(const Action& action) {
   StepResult result;
@@ -568,8 +573,9 @@ StepResult World::step(const Action& action) {
   const Vec2 p = s.pose.position();
   distance_driven_ += (p - im.last_position).norm();
   im.last_position = p;
-  progress_ = im.path.project(p, progress_ - kRouteWindowBack, progress_ + kRouteWindowAhead);
+  progress_ = im.path.project(p, progress_ - kProgressWindowBack, progress_ + kProgressWindowAhead);
   max_progress_ = std::max(max_progress_, progress_);
+  im.completion->update(p);
   max_abs_roll_ = std::max(max_abs_roll_, std::abs(s.roll));
   max_abs_pitch_ = std::max(max_abs_pitch_, std::abs(s.pitch));
   if (result.outcome == Outcome::none) {

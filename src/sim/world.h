@@ -15,6 +15,7 @@
 #include "offroad/observation.h"
 #include "offroad/scenario.h"
 #include "offroad/terrain.h"
+#include "sim/completion.h"
 #include "sim/outcomes.h"
 
 namespace offroad {
@@ -69,7 +70,12 @@ class World {
   const VehicleInfo& vehicle_info() const { return vehicle_info_; }
 
   double time() const;
-  /// Furthest arc length reached along the route's reference path, metres.
+  /// The episode's completion metric so far (docs/metrics.md; 1.0 once it has succeeded).
+  double completion() const;
+  /// What completion() is computed from: corridor progress and closest approach to the goal.
+  const CompletionTracker& completion_tracker() const;
+  /// Furthest arc length reached along the route's reference path, metres (the stuck rule's and
+  /// the training reward's progress; completion() counts progress only near the path).
   double max_progress() const { return max_progress_; }
   /// Current arc length along the route (projection of the chassis).
   double progress() const { return progress_; }

@@ -35,21 +35,10 @@ TEST(Metrics, WilsonIntervalMatchesReferenceValues) {
   EXPECT_DOUBLE_EQ(all.high, 1.0);
 }
 
-TEST(Metrics, StudentTIntervalAndClamping) {
-  const Estimate e = mean_estimate({0.2, 0.5, 0.9, 1.0});
-  EXPECT_NEAR(e.mean, 0.65, 1e-12);
-  EXPECT_NEAR(e.low, 0.061758, 1e-4);
-  EXPECT_NEAR(e.high, 1.238242, 1e-4);
-  const Estimate clamped = mean_estimate({0.2, 0.5, 0.9, 1.0}, 0.0, 1.0);
-  EXPECT_DOUBLE_EQ(clamped.high, 1.0);
-  const Estimate single = mean_estimate({3.0});
-  EXPECT_DOUBLE_EQ(single.low, 3.0);
-  EXPECT_DOUBLE_EQ(single.high, 3.0);
-}
-
 TEST(Metrics, HandMadeEpisodes) {
   std::vector<EpisodeRecord> records = {record(Outcome::success, 1.0, 6.0, 0.5), record(Outcome::rollover, 0.4, 4.0, 0.7),
                                         record(Outcome::success, 1.0, 5.0, 0.6), record(Outcome::timeout, 0.8, 2.0, 0.4)};
+  for (size_t i = 0; i < records.size(); ++i) records[i].route = std::to_string(i);
   const Metrics m = compute_metrics(records);
   EXPECT_EQ(m.episodes, 4);
   EXPECT_DOUBLE_EQ(m["success_rate"].mean, 0.5);
@@ -91,32 +80,38 @@ TEST(Metrics, EachSpecEqualsItsHandComputedValue) {
                                         record(Outcome::success, 1.0, 5.0, 1.1),
                                         record(Outcome::controller_error, 0.0, 0.0, 0.0)};
   records[3].decisions = 0;
+  for (size_t i = 0; i < records.size(); ++i) records[i].route = std::to_string(i);
   const Metrics m = compute_metrics(records);
   ASSERT_EQ(m.estimates.size(), metric_specs().size());
-  // success: 2 of 4, Wilson: centre (p + z^2/2n) / (1 + z^2/n), half-width z sqrt(p(1-p)/n + z^2/4n^2) / (1 + z^2/n)
-  const double z = 1.959963984540054, n = 4, p = 0.5;
-  const double centre = (p + z * z / (2 * n)) / (1 + z * z / n);
-  const double half = z * std::sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n);
   EXPECT_DOUBLE_EQ(m["success_rate"].mean, 0.5);
-  EXPECT_NEAR(m["success_rate"].low, centre - half, 1e-12);
-  EXPECT_NEAR(m["success_rate"].high, centre + half, 1e-12);
   EXPECT_EQ(m["success_rate"].n, 4);
-  // completion: mean 0.5625, sample sd of {1, .25, 1, 0}, t(3) = 3.1824, clamped to [0, 1]
-  const double cp_sd = std::sqrt((0.4375 * 0.4375 * 2 + 0.3125 * 0.3125 + 0.5625 * 0.5625) / 3);
+  EXPECT_EQ(m["success_rate"].routes, 4);
+  // at least the Wilson interval of 2 of 4 routes
+  const auto [wilson_low, wilson_high] = wilson_interval(0.5, 4);
+  EXPECT_LE(m["success_rate"].low, wilson_low);
+  EXPECT_GE(m["success_rate"].high, wilson_high);
   EXPECT_DOUBLE_EQ(m["completion"].mean, 0.5625);
-  EXPECT_NEAR(m["completion"].low, std::max(0.0, 0.5625 - 3.1824 * cp_sd / 2), 1e-12);
-  EXPECT_DOUBLE_EQ(m["completion"].high, 1.0);
   EXPECT_DOUBLE_EQ(m["mean_speed"].mean, 3.0);
   EXPECT_EQ(m["mean_speed"].n, 4);
-  // ti: the mean of 0.5, 2.0 and 1.1 ms; the decision-less episode does not count
+  // ti: the mean of 0.5, 2.0 and 1.1 ms; the decision-less episode (and its route) does not count
   EXPECT_NEAR(m["time_per_decision_ms"].mean, 3.6 / 3, 1e-12);
   EXPECT_EQ(m["time_per_decision_ms"].n, 3);
-  EXPECT_GE(m["time_per_decision_ms"].low, 0.0);
+  EXPECT_EQ(m["time_per_decision_ms"].routes, 3);
+  // every interval lies in its variable's range, around its mean; the resampled ti values are
+  // means of three of 0.5, 2.0 and 1.1: from 0.5 to 2.0
   for (size_t i = 0; i < metric_specs().size(); ++i) {
-    const Estimate one = compute_metric(metric_specs()[i], records);
-    EXPECT_EQ(one.mean, m.estimates[i].mean) << metric_specs()[i].key;
-    EXPECT_EQ(one.low, m.estimates[i].low) << metric_specs()[i].key;
+    const MetricSpec& spec = metric_specs()[i];
+    const Estimate& e = m.estimates[i];
+    EXPECT_GE(e.low, spec.lower) << spec.key;
+    EXPECT_LE(e.high, spec.upper) << spec.key;
+    EXPECT_LE(e.low, e.mean) << spec.key;
+    EXPECT_GE(e.high, e.mean) << spec.key;
+    const Estimate one = compute_metric(spec, {records});
+    EXPECT_EQ(one.mean, e.mean) << spec.key;
+    EXPECT_EQ(one.low, e.low) << spec.key;
   }
+  EXPECT_GE(m["time_per_decision_ms"].low, 0.5);
+  EXPECT_LE(m["time_per_decision_ms"].high, 2.0);
   EXPECT_THROW(m["max_speed"], std::logic_error);
 }
 
@@ -144,6 +139,8 @@ EpisodeRecord full_record() {
   r.seed = 18446744073709551615ull;
   r.detail = "hit rock 4 at 5.2 m/s";
   r.route_length_m = 180.5;
+  r.corridor_progress_m = 40.5;
+  r.min_goal_distance_m = 140.25;
   r.distance_m = 54.25;
   r.duration_s = 15.5;
   r.decisions = 155;
@@ -176,6 +173,8 @@ TEST(EpisodeRecord, EveryFieldOfTheTableRoundTripsThroughJson) {
   EXPECT_EQ(back.detail, r.detail);
   EXPECT_EQ(back.completion, r.completion);
   EXPECT_EQ(back.route_length_m, r.route_length_m);
+  EXPECT_EQ(back.corridor_progress_m, r.corridor_progress_m);
+  EXPECT_EQ(back.min_goal_distance_m, r.min_goal_distance_m);
   EXPECT_EQ(back.distance_m, r.distance_m);
   EXPECT_EQ(back.duration_s, r.duration_s);
   EXPECT_EQ(back.mean_speed, r.mean_speed);
@@ -200,7 +199,8 @@ TEST(EpisodeRecord, EveryFieldOfTheTableRoundTripsThroughJson) {
 }
 
 TEST(EpisodeRecord, ARecordOfAnOlderRunWithoutTheOptionalFieldsReadsWithDefaults) {
-  // what episodes.jsonl lines held before wall_per_decision_ms, detail and trajectory were recorded
+  // what episodes.jsonl lines held before wall_per_decision_ms, detail, trajectory, corridor_progress_m
+  // and min_goal_distance_m were recorded
   const nlohmann::json older = nlohmann::json::parse(R"({"suite": "slopes", "category": "slopes", "route": "slopes-07",
       "route_index": 6, "controller": "mppi-d+pid", "seed": 2, "outcome": "success", "completion": 1.0,
       "route_length_m": 210.0, "distance_m": 215.5, "duration_s": 40.0, "mean_speed": 5.3875, "decisions": 400,
@@ -213,6 +213,9 @@ TEST(EpisodeRecord, ARecordOfAnOlderRunWithoutTheOptionalFieldsReadsWithDefaults
   EXPECT_EQ(r.wall_per_decision_ms, 0.0);
   EXPECT_EQ(r.detail, "");
   EXPECT_TRUE(r.trajectory.empty());
+  // their completion was the older metric's; what the new one is computed from is unknown
+  EXPECT_EQ(r.corridor_progress_m, -1.0);
+  EXPECT_EQ(r.min_goal_distance_m, -1.0);
   // written again, it has every field
   EXPECT_EQ(to_json(r).size(), record_fields().size());
 }

@@ -305,10 +305,15 @@ TEST(World, SuccessInsideTheGoalRadiusAndProgressTracked) {
   EXPECT_EQ(w.outcome(), Outcome::success);
   EXPECT_NEAR(w.max_progress(), 25 - 3.0, 1.0);
   EXPECT_NEAR(w.distance_driven(), w.max_progress(), 0.5);
+  // the completion tracker saw the same drive, on the route all along
+  EXPECT_EQ(w.completion(), 1.0);
+  EXPECT_NEAR(w.completion_tracker().corridor_progress(), w.max_progress(), 1e-9);
+  EXPECT_LE(w.completion_tracker().min_goal_distance(), w.route().goal_radius);
   w.reset();
   EXPECT_EQ(w.outcome(), Outcome::none);
   EXPECT_EQ(w.time(), 0.0);
   EXPECT_NEAR(w.max_progress(), 0.0, 0.1);
+  EXPECT_NEAR(w.completion(), 0.0, 0.01);
 }
 
 TEST(World, ProgressDoesNotJumpToANearbyLaterPartOfTheRoute) {
