@@ -23,6 +23,18 @@ void drive(CompletionTracker& t, Vec2 from, Vec2 to) {
   for (int i = 1; i <= steps; ++i) t.update(from + (static_cast<double>(i) / steps) * (to - from));
 }
 
+// The straight route's tracker after a drive from (0, 0) through `points` in straight legs.
+CompletionTracker driven(const std::vector<Vec2>& points) {
+  CompletionTracker t = straight_route();
+  t.reset({0, 0});
+  Vec2 here{0, 0};
+  for (const Vec2 p : points) {
+    drive(t, here, p);
+    here = p;
+  }
+  return t;
+}
+
 TEST(Completion, TheCorridorAndTheGoalStretchFollowTheGoalRadius) {
   const CompletionTracker t = straight_route();
   EXPECT_DOUBLE_EQ(t.path_length(), 100.0);
@@ -31,27 +43,17 @@ TEST(Completion, TheCorridorAndTheGoalStretchFollowTheGoalRadius) {
 }
 
 TEST(Completion, AStuckCarHalfWayScoresAHalf) {
-  CompletionTracker t = straight_route();
-  t.reset({0, 0});
-  drive(t, {0, 0}, {50, 0});
+  const CompletionTracker t = driven({{50, 0}});
   EXPECT_NEAR(t.corridor_progress(), 50.0, 1e-9);
   EXPECT_NEAR(t.min_goal_distance(), 50.0, 1e-9);
   EXPECT_NEAR(t.completion(Outcome::stuck), 0.5, 1e-9);
   // inside the corridor, off the centre line, counts the same
-  CompletionTracker beside = straight_route();
-  beside.reset({0, 0});
-  drive(beside, {0, 0}, {0, 4});
-  drive(beside, {0, 4}, {50, 4});
-  EXPECT_NEAR(beside.completion(Outcome::stuck), 0.5, 1e-9);
+  EXPECT_NEAR(driven({{0, 4}, {50, 4}}).completion(Outcome::stuck), 0.5, 1e-9);
 }
 
 TEST(Completion, APass10mBesideTheGoalDoesNotReachOne) {
   // along the route to 80 m, out to 10 m beside it, past the goal and on
-  CompletionTracker t = straight_route();
-  t.reset({0, 0});
-  drive(t, {0, 0}, {80, 0});
-  drive(t, {80, 0}, {90, 10});
-  drive(t, {90, 10}, {120, 10});
+  const CompletionTracker t = driven({{80, 0}, {90, 10}, {120, 10}});
   EXPECT_NEAR(t.min_goal_distance(), 10.0, 1e-9);
   // the corridor was left 5 m beside the route, 85 m along it (the last step inside it a little
   // before); the goal stretch earns nothing
@@ -60,20 +62,14 @@ TEST(Completion, APass10mBesideTheGoalDoesNotReachOne) {
   for (Outcome o : {Outcome::stuck, Outcome::out_of_bounds, Outcome::timeout})
     EXPECT_NEAR(t.completion(o), t.corridor_progress() / 100.0, 1e-12);
   // 7.5 m from the goal: half the goal stretch's 10 m of credit
-  CompletionTracker closer = straight_route();
-  closer.reset({0, 0});
-  drive(closer, {0, 0}, {80, 0});
-  drive(closer, {80, 0}, {80, 7.5});
-  drive(closer, {80, 7.5}, {100, 7.5});
+  const CompletionTracker closer = driven({{80, 0}, {80, 7.5}, {100, 7.5}});
   EXPECT_NEAR(closer.min_goal_distance(), 7.5, 1e-9);
   EXPECT_NEAR(closer.corridor_progress(), 80.0, 1e-9);
   EXPECT_NEAR(closer.completion(Outcome::stuck), (80.0 + 10.0 * 0.5) / 100.0, 1e-9);
 }
 
 TEST(Completion, ADriveOffTheCorridorParallelToThePathEarnsNoProgress) {
-  CompletionTracker t = straight_route();
-  t.reset({0, 0});
-  drive(t, {0, 0}, {0, 8});  // 8 m beside the start, out of the corridor
+  CompletionTracker t = driven({{0, 8}});  // 8 m beside the start, out of the corridor
   const double left_at = t.corridor_progress();
   EXPECT_NEAR(left_at, 0.0, 1e-9);
   drive(t, {0, 8}, {60, 8});
@@ -101,18 +97,12 @@ TEST(Completion, SuccessAloneScoresOneAndTheScoreNeverFalls) {
   EXPECT_EQ(t.completion(Outcome::success), 1.0);
   EXPECT_EQ(t.completion(Outcome::rollover), kFailureCompletionCap);
   // the seam between the corridor and the goal stretch: 90 m along, 10 m from the goal
-  CompletionTracker seam = straight_route();
-  seam.reset({0, 0});
-  drive(seam, {0, 0}, {90, 0});
-  EXPECT_NEAR(seam.completion(Outcome::timeout), 0.9, 1e-9);
-  drive(seam, {90, 0}, {92.5, 0});
-  EXPECT_NEAR(seam.completion(Outcome::timeout), 0.95, 1e-9);
+  EXPECT_NEAR(driven({{90, 0}}).completion(Outcome::timeout), 0.9, 1e-9);
+  EXPECT_NEAR(driven({{92.5, 0}}).completion(Outcome::timeout), 0.95, 1e-9);
 }
 
 TEST(Completion, ResetStartsAnew) {
-  CompletionTracker t = straight_route();
-  t.reset({0, 0});
-  drive(t, {0, 0}, {70, 0});
+  CompletionTracker t = driven({{70, 0}});
   t.reset({0, 0});
   EXPECT_NEAR(t.corridor_progress(), 0.0, 1e-9);
   EXPECT_NEAR(t.min_goal_distance(), 100.0, 1e-9);
