@@ -3,8 +3,8 @@
 // cluster bootstrap whose unit is the route (and, for a learned row, the training seed too).
 #pragma once
 
-#include <map>
 #include <cstdint>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
