@@ -103,6 +103,32 @@ set_target_properties(offroad_cli PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}
   INSTALL_RPATH "$ORIGIN/${OFFROAD_BIN_TO_LIB}")
 
+# The Python package (src/python/, python/offroad/; docs/python.md): built when Python's headers and
+# pybind11 are found (Debian: python3-dev, pybind11-dev), skipped with a message otherwise.
+option(OFFROAD_BUILD_PYTHON "Build the Python package (needs python3-dev and pybind11-dev)" ON)
+if(OFFROAD_BUILD_PYTHON)
+  # Debian's interpreter (python3-numpy, python3-pytest are its packages), not one earlier in PATH
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python 3 COMPONENTS Interpreter Development QUIET)
+  if(Python_FOUND)
+    set(PYBIND11_FINDPYTHON ON)
+    find_package(pybind11 2.10 CONFIG QUIET)
+  endif()
+  if(Python_FOUND AND pybind11_FOUND)
+    message(STATUS "Python ${Python_VERSION} and pybind11 ${pybind11_VERSION} found: building the Python package")
+    set(OFFROAD_PYTHON_INSTALL_DIR lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/site-packages)
+    file(RELATIVE_PATH OFFROAD_PYTHON_TO_LIB "/${OFFROAD_PYTHON_INSTALL_DIR}/offroad" "/${CMAKE_INSTALL_LIBDIR}")
+    add_subdirectory(src/python)
+    list(APPEND OFFROAD_CHECKED_PROGRAMS python)
+    set_property(GLOBAL PROPERTY OFFROAD_DEPENDS_python core scenario sim render learning harness)
+  else()
+    message(STATUS "Python headers or pybind11 not found: building without the Python package "
+                   "(apt-get install python3-dev pybind11-dev)")
+  endif()
+endif()
+
 # `cmake --install`: library, public headers, the binary, the data and the CMake package.
 set(OFFROAD_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/offroad)
 install(TARGETS offroad_shared offroad_cli EXPORT offroadTargets
