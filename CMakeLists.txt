@@ -156,6 +156,8 @@ if(OFFROAD_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
   add_subdirectory(tests)
+  # the Python package's pytest files (skipped, saying why, when Python or a package is missing)
+  add_subdirectory(tests/python ${CMAKE_BINARY_DIR}/tests_python)
   # every "<area>/..." include in src/ follows the declared layers
   offroad_write_layers(${CMAKE_BINARY_DIR}/offroad_layers.cmake)
   add_test(NAME layer_order

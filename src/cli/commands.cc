@@ -1,5 +1,6 @@
 #include "cli/commands.h"
 #include "cli/numeric_options.h"
+#include "cli/python_controllers.h"
 #include "cli/train_command.h"
 
 #include <algorithm>
@@ -98,7 +99,9 @@ fs::path resume_folder(const std::string& resume, const std::string& out) {
 /// Adds --plugin (repeatable) to a command; returns where the paths go.
 std::shared_ptr<std::vector<std::string>> add_plugin_option(CLI::App* cmd) {
   auto plugins = std::make_shared<std::vector<std::string>>();
-  cmd->add_option("--plugin", *plugins, "load controllers from a plugin shared library (repeatable)");
+  cmd->add_option("--plugin", *plugins,
+                  "load controllers from a plugin shared library, or a Python controller py:module:Callable "
+                  "(repeatable)");
   return plugins;
 }
 
@@ -108,6 +111,10 @@ void load_plugins(const std::vector<std::string>& files) {
   std::vector<std::string> all = plugins_from_environment();
   all.insert(all.end(), files.begin(), files.end());
   for (const auto& f : all) {
+    if (is_python_controller(f)) {
+      load_python_controller(f, default_registry());
+      continue;
+    }
     const std::string key = std::filesystem::absolute(f).lexically_normal().string();
     if (std::find(loaded.begin(), loaded.end(), key) != loaded.end()) continue;
     load_plugin(f, default_registry());
@@ -258,6 +265,7 @@ void add_eval(CLI::App& app) {
   auto plugins = add_plugin_option(cmd);
   cmd->callback([=] {
     load_plugins(*plugins);
+    if (is_python_controller(cfg->controller)) load_python_controller(cfg->controller, default_registry());
     cfg->controller_config = parse_config(*config_text);
     check_seed_span("--seed", *seed, cfg->repeats, "--repeats");
     cfg->seed = *seed;

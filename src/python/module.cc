@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/random.h"
 #include "harness/evaluation.h"
 #include "harness/metrics.h"
 #include "offroad/error.h"
@@ -220,6 +221,15 @@ PYBIND11_MODULE(_offroad, m) {
   m.def("evaluate", &evaluate, py::arg("policy"), py::arg("name"), py::arg("observation"), py::arg("suite"),
         py::arg("routes"), py::arg("repeats"), py::arg("seed"), py::arg("jobs"), py::arg("out"), py::arg("overwrite"),
         py::arg("resume"), py::arg("decision_limit"), py::arg("progress"));
+  m.def("derive_seed", [](uint64_t seed, const std::vector<uint64_t>& stream) {
+    uint64_t s = seed;
+    switch (stream.size()) {
+      case 1: s = derive_seed(seed, {stream[0]}); break;
+      case 2: s = derive_seed(seed, {stream[0], stream[1]}); break;
+      default: throw InputError("derive_seed: one or two stream values");
+    }
+    return s;
+  }, "The C++ seed derivation (core/random.h): env e of make_vec(seed=s) starts with derive_seed(s, [e]).");
   m.def("observation_size", [](const std::string& observation) {
     const ObservationKind kind = parse_observation_kind(observation);
     return observation_vector_size(kind, driving_env_config(kind));

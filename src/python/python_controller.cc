@@ -11,9 +11,13 @@ namespace offroad::python {
 
 std::string python_traceback(py::error_already_set& error) {
   try {
-    py::object lines = py::module_::import("traceback").attr("format_exception")(error.type(), error.value(), error.trace());
-    return py::str("").attr("join")(lines).cast<std::string>();
-  } catch (const py::error_already_set&) {
+    const py::object none = py::none();
+    const py::object& trace = error.trace() ? error.trace() : none;
+    py::object lines = py::module_::import("traceback").attr("format_exception")(error.type(), error.value(), trace);
+    std::string text = py::str("").attr("join")(lines).cast<std::string>();
+    while (!text.empty() && text.back() == '\n') text.pop_back();
+    return text;
+  } catch (const std::exception&) {
     return error.what();
   }
 }
