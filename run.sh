@@ -10,7 +10,10 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 PACKAGES=(cmake ninja-build g++ pkg-config libmujoco-dev libqhull-dev libeigen3-dev libosmesa6-dev libopencv-dev
-          nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev ffmpeg libopenmpi-dev openmpi-bin)
+          nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev ffmpeg libopenmpi-dev openmpi-bin
+          python3-dev pybind11-dev python3-numpy python3-pytest)
+# The Python examples' PyTorch (python3-torch, ~30 packages, several hundred MB) is not installed
+# here: nothing builds or tests with it (docs/python.md, "Examples").
 
 install_packages() {
   local missing=()
