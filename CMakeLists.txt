@@ -122,7 +122,7 @@ if(OFFROAD_BUILD_PYTHON)
     file(RELATIVE_PATH OFFROAD_PYTHON_TO_LIB "/${OFFROAD_PYTHON_INSTALL_DIR}/offroad" "/${CMAKE_INSTALL_LIBDIR}")
     add_subdirectory(src/python)
     list(APPEND OFFROAD_CHECKED_PROGRAMS python)
-    set_property(GLOBAL PROPERTY OFFROAD_DEPENDS_python core scenario sim render learning harness)
+    set_property(GLOBAL PROPERTY OFFROAD_DEPENDS_python core scenario sim render learning harness pipeline)
   else()
     message(STATUS "Python headers or pybind11 not found: building without the Python package "
                    "(apt-get install python3-dev pybind11-dev)")

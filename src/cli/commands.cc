@@ -1,4 +1,5 @@
 #include "cli/commands.h"
+#include "cli/dataset_command.h"
 #include "cli/numeric_options.h"
 #include "cli/python_controllers.h"
 #include "cli/train_command.h"
@@ -96,7 +97,8 @@ fs::path resume_folder(const std::string& resume, const std::string& out) {
   return resume;
 }
 
-/// Adds --plugin (repeatable) to a command; returns where the paths go.
+}  // namespace
+
 std::shared_ptr<std::vector<std::string>> add_plugin_option(CLI::App* cmd) {
   auto plugins = std::make_shared<std::vector<std::string>>();
   cmd->add_option("--plugin", *plugins,
@@ -105,7 +107,6 @@ std::shared_ptr<std::vector<std::string>> add_plugin_option(CLI::App* cmd) {
   return plugins;
 }
 
-/// Loads $OFFROAD_PLUGIN_PATH and then the --plugin files into the default registry, once each.
 void load_plugins(const std::vector<std::string>& files) {
   static std::vector<std::string> loaded;
   std::vector<std::string> all = plugins_from_environment();
@@ -122,6 +123,8 @@ void load_plugins(const std::vector<std::string>& files) {
   }
 }
 
+namespace {
+
 /// --view, --width, --height: how videos are drawn.
 std::shared_ptr<VideoStyle> add_video_style_options(CLI::App* cmd) {
   auto style = std::make_shared<VideoStyle>();
@@ -135,7 +138,8 @@ std::shared_ptr<VideoStyle> add_video_style_options(CLI::App* cmd) {
   return style;
 }
 
-/// --config takes inline JSON ("{...}") or a path to a JSON file.
+}  // namespace
+
 nlohmann::json parse_config(const std::string& text) {
   if (text.empty()) return nlohmann::json::object();
   const auto first = text.find_first_not_of(" \t\n");
@@ -152,7 +156,6 @@ nlohmann::json parse_config(const std::string& text) {
   return doc.json();
 }
 
-/// --routes, --repeats, --seed and --jobs, the same on eval and table.
 void add_routes_repeats_seed_jobs(CLI::App* cmd, int& routes, int& repeats, uint64_t& seed, int& jobs,
                                   const std::string& repeats_help) {
   add_integer_option(cmd, "--routes", routes, 1, kMaxSuiteRoutes, "only the first N routes of each suite")->default_str("all");
@@ -160,6 +163,8 @@ void add_routes_repeats_seed_jobs(CLI::App* cmd, int& routes, int& repeats, uint
   add_seed_option(cmd, "--seed", seed, "first seed K (K + repeats - 1 must fit too)");
   add_integer_option(cmd, "--jobs", jobs, 1, 4096, "episodes in parallel");
 }
+
+namespace {
 
 void add_decision_limit_option(CLI::App* cmd, double& limit) {
   add_real_option(cmd, "--decision-limit", limit, 0.0, 1e6,
@@ -547,6 +552,7 @@ void add_commands(CLI::App& app) {
   add_terrain(app);
   add_scenarios(app);
   add_train_command(app);
+  add_dataset_command(app);
 }
 
 int exit_code() { return g_exit_code; }

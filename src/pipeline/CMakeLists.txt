@@ -1,4 +1,5 @@
 # Above the harness and learning: what joins them - the list of built-in controllers (control/,
 # planning/ and learning/'s controllers under their names) and the table's training step with what a
-# --profile means for a table run.
-offroad_area(pipeline DEPENDS core control planning learning harness)
+# --profile means for a table run; the observation kinds beyond the learners' (observation_kinds.h) and
+# `offroad dataset`'s recorder (dataset.h, npz_writer.h).
+offroad_area(pipeline DEPENDS core sim episode control planning learning harness)

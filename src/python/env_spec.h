@@ -1,14 +1,5 @@
-// What `offroad.make` and `offroad.make_vec` build: the observation kinds the Python package offers
-// and the driving-env configuration and routes each one runs on (docs/python.md).
-//
-// The three kinds are the C++ training env's (learning/driving_env.h) observations:
-//  - "teacher": the privileged teacher vector (DrivingObservationConfig's defaults: MPPI-d guidance,
-//    the exact height patch);
-//  - "student": the student vector and its onboard depth-image stack;
-//  - "state": the vehicle state and the route ahead without perception: proprioception, the
-//    reference path's dense points and the goal - the teacher vector's first values, from an env
-//    whose dense guidance is the reference path and whose height patch is one sample, which the
-//    state leaves out. Cheap (no planner, no camera): what a quick RL experiment starts from.
+// The routes `offroad.make` and `offroad.make_vec` run on (the observation kinds and their env
+// configuration are pipeline/observation_kinds.h's, shared with `offroad dataset`).
 #pragma once
 
 #include <memory>
@@ -16,20 +7,9 @@
 #include <vector>
 
 #include "learning/driving_env.h"
+#include "pipeline/observation_kinds.h"
 
 namespace offroad::python {
-
-enum class ObservationKind { student, teacher, state };
-
-/// "student", "teacher" or "state"; InputError naming the value otherwise.
-ObservationKind parse_observation_kind(const std::string& name);
-const char* observation_kind_name(ObservationKind kind);
-
-/// The training env's configuration for `kind` (the reward and world options are the defaults).
-learning::DrivingEnvConfig driving_env_config(ObservationKind kind);
-/// The length of the observation vector of `kind` under `config` (the state: a prefix of the
-/// teacher vector).
-int observation_vector_size(ObservationKind kind, const learning::DrivingEnvConfig& config);
 
 /// The routes an env draws from: the suite's route `route` (an id, or an index as decimal digits),
 /// or all of them when `route` is empty. InputError naming the suite and the route otherwise.
