@@ -3,6 +3,8 @@
 // and gym_vec_env.h's (the C++ training env), the evaluation is the harness's, so Python runs the
 // same code as the C++ learners and the CLI. The GIL is released around every env step, reset and
 // evaluation; observations are numpy arrays over the buffers the C++ side filled (no copy).
+#include <chrono>
+
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -97,6 +99,26 @@ py::list reference_rollout(const std::string& suite, const std::string& route, c
     out.append(py::make_tuple(take_array(std::move(vector), {size}), take_array(std::move(image), {py::ssize_t(image.size())}),
                               reward, terminated, truncated));
   return out;
+}
+
+/// Seconds `steps` steps of the plain C++ training env take (from reset(seed), reset again when an
+/// episode ends, resets not timed), each with (steer, throttle): what bench/python_env_bench.py
+/// compares the Python env's step with, in the same process.
+double time_training_env(const std::string& suite, const std::string& route, const std::string& observation,
+                         uint64_t seed, int steps, float steer, float throttle) {
+  const ObservationKind kind = parse_observation_kind(observation);
+  const learning::DrivingEnvConfig config = driving_env_config(kind);
+  py::gil_scoped_release release;
+  learning::DrivingEnv env(env_routes(suite, route), config);
+  env.reset(seed);
+  double seconds = 0.0;
+  for (int k = 0; k < steps; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const rl::EnvStep s = env.step({steer, throttle});
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (s.terminated || s.truncated) env.reset(derive_seed(seed, {uint64_t(k)}));
+  }
+  return seconds;
 }
 
 /// Runs `policy` under the harness (run_evaluation) on a copy of the default registry with the
@@ -218,6 +240,8 @@ PYBIND11_MODULE(_offroad, m) {
 
   m.def("reference_rollout", &reference_rollout, py::arg("suite"), py::arg("route"), py::arg("observation"),
         py::arg("seed"), py::arg("actions"));
+  m.def("time_training_env", &time_training_env, py::arg("suite"), py::arg("route"), py::arg("observation"),
+        py::arg("seed"), py::arg("steps"), py::arg("steer"), py::arg("throttle"));
   m.def("evaluate", &evaluate, py::arg("policy"), py::arg("name"), py::arg("observation"), py::arg("suite"),
         py::arg("routes"), py::arg("repeats"), py::arg("seed"), py::arg("jobs"), py::arg("out"), py::arg("overwrite"),
         py::arg("resume"), py::arg("decision_limit"), py::arg("progress"));
