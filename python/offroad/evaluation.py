@@ -37,8 +37,11 @@ def evaluate(policy, suite, *, observation=None, name=None, routes=-1, repeats=1
     controller_error with the traceback in the record's detail."""
     if observation is None:
         observation = getattr(policy, "observation", "state")
-    name = name or policy_name(policy)
-    result = _offroad.evaluate(policy, name, observation, str(suite), int(routes), int(repeats), int(seed), int(jobs),
-                               "" if out is None else str(out), bool(overwrite), bool(resume), float(decision_limit),
-                               bool(progress))
-    return Evaluation(json.loads(result))
+    config = _offroad.EvalConfig()
+    config.controller = name or policy_name(policy)
+    config.suite = str(suite)
+    config.routes, config.repeats, config.seed, config.jobs = int(routes), int(repeats), int(seed), int(jobs)
+    config.out = "" if out is None else str(out)
+    config.overwrite, config.resume, config.progress = bool(overwrite), bool(resume), bool(progress)
+    config.decision_limit = float(decision_limit)
+    return Evaluation(json.loads(_offroad.evaluate(policy, observation, config)))

@@ -26,6 +26,16 @@ void put32(std::string& out, uint32_t v) {
   put16(out, v >> 16);
 }
 
+/// The fields a member's local header and its central directory entry share, from "version needed"
+/// to "extra length": stored (method 0), 1980-01-01 00:00 as its time (equal data, equal files).
+void put_member_fields(std::string& out, uint32_t crc, uint32_t size, const std::string& name) {
+  constexpr uint32_t kDosDate = (0 << 9) | (1 << 5) | 1;
+  for (uint32_t field : {20u, 0u, 0u, 0u, kDosDate}) put16(out, field);  // version, flags, method, time, date
+  for (uint32_t field : {crc, size, size}) put32(out, field);            // crc, compressed and full size
+  put16(out, static_cast<uint32_t>(name.size()));
+  put16(out, 0);  // extra
+}
+
 }  // namespace
 
 uint32_t crc32(const std::string& bytes) {
@@ -81,8 +91,6 @@ void NpzWriter::add_bool(const std::string& name, const std::vector<uint8_t>& v,
 
 std::string NpzWriter::bytes() const {
   // zip: a local header + data per member, then the central directory and its end record
-  // (method 0, stored; 1980-01-01 00:00 as every member's time, so equal data gives equal files)
-  constexpr uint32_t kDosDate = (0 << 9) | (1 << 5) | 1;
   std::string out, directory;
   for (const Member& m : members_) {
     if (m.data.size() >= 0xFFFFFFFFu || out.size() >= 0xFFFFFFFFu)
@@ -90,31 +98,13 @@ std::string NpzWriter::bytes() const {
     const uint32_t crc = crc32(m.data), size = static_cast<uint32_t>(m.data.size());
     const uint32_t offset = static_cast<uint32_t>(out.size());
     put32(out, 0x04034b50);
-    put16(out, 20);  // version needed
-    put16(out, 0);   // flags
-    put16(out, 0);   // stored
-    put16(out, 0);   // time
-    put16(out, kDosDate);
-    put32(out, crc);
-    put32(out, size);
-    put32(out, size);
-    put16(out, static_cast<uint32_t>(m.name.size()));
-    put16(out, 0);  // extra
+    put_member_fields(out, crc, size, m.name);
     out += m.name;
     out += m.data;
 
     put32(directory, 0x02014b50);
     put16(directory, 20);  // made by
-    put16(directory, 20);  // needed
-    put16(directory, 0);
-    put16(directory, 0);
-    put16(directory, 0);
-    put16(directory, kDosDate);
-    put32(directory, crc);
-    put32(directory, size);
-    put32(directory, size);
-    put16(directory, static_cast<uint32_t>(m.name.size()));
-    put16(directory, 0);  // extra
+    put_member_fields(directory, crc, size, m.name);
     put16(directory, 0);  // comment
     put16(directory, 0);  // disk
     put16(directory, 0);  // internal attributes

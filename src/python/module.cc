@@ -121,27 +121,14 @@ double time_training_env(const std::string& suite, const std::string& route, con
   return seconds;
 }
 
-/// Runs `policy` under the harness (run_evaluation) on a copy of the default registry with the
-/// policy added as `name`; returns the run's summary, metrics and records as JSON text.
-std::string evaluate(const py::object& policy, const std::string& name, const std::string& observation,
-                     const std::string& suite, int routes, int repeats, uint64_t seed, int jobs, const std::string& out,
-                     bool overwrite, bool resume, double decision_limit, bool progress) {
+/// Runs `policy` under the harness (run_evaluation) as `config.controller`, on a copy of the default
+/// registry with the policy added under that name; returns the run's summary, metrics and records
+/// as JSON text.
+std::string evaluate(const py::object& policy, const std::string& observation, const EvalConfig& config) {
   const ObservationKind kind = parse_observation_kind(observation);
   auto registry = std::make_unique<ControllerRegistry>(default_registry());
-  registry->add(python_controller_factory(name, "Python policy (" + std::string(observation_kind_name(kind)) +
-                                                    " observation)", policy, kind));
-  EvalConfig config;
-  config.controller = name;
-  config.suite = suite;
-  config.routes = routes;
-  config.repeats = repeats;
-  config.seed = seed;
-  config.jobs = jobs;
-  config.out_dir = out;
-  config.overwrite = overwrite;
-  config.resume = resume;
-  config.episode.decision_time_limit_s = decision_limit;
-  config.progress = progress;
+  registry->add(python_controller_factory(config.controller, "Python policy (" +
+                                              std::string(observation_kind_name(kind)) + " observation)", policy, kind));
   nlohmann::json result;
   {
     py::gil_scoped_release release;
@@ -242,9 +229,24 @@ PYBIND11_MODULE(_offroad, m) {
         py::arg("seed"), py::arg("actions"));
   m.def("time_training_env", &time_training_env, py::arg("suite"), py::arg("route"), py::arg("observation"),
         py::arg("seed"), py::arg("steps"), py::arg("steer"), py::arg("throttle"));
-  m.def("evaluate", &evaluate, py::arg("policy"), py::arg("name"), py::arg("observation"), py::arg("suite"),
-        py::arg("routes"), py::arg("repeats"), py::arg("seed"), py::arg("jobs"), py::arg("out"), py::arg("overwrite"),
-        py::arg("resume"), py::arg("decision_limit"), py::arg("progress"));
+  py::class_<EvalConfig>(m, "EvalConfig", "harness/evaluation.h's EvalConfig: what offroad.evaluate sets")
+      .def(py::init<>())
+      .def_readwrite("controller", &EvalConfig::controller)
+      .def_readwrite("suite", &EvalConfig::suite)
+      .def_readwrite("routes", &EvalConfig::routes)
+      .def_readwrite("repeats", &EvalConfig::repeats)
+      .def_readwrite("seed", &EvalConfig::seed)
+      .def_readwrite("jobs", &EvalConfig::jobs)
+      .def_readwrite("resume", &EvalConfig::resume)
+      .def_readwrite("overwrite", &EvalConfig::overwrite)
+      .def_readwrite("progress", &EvalConfig::progress)
+      .def_property(
+          "out", [](const EvalConfig& c) { return c.out_dir.string(); },
+          [](EvalConfig& c, const std::string& out) { c.out_dir = out; })
+      .def_property(
+          "decision_limit", [](const EvalConfig& c) { return c.episode.decision_time_limit_s; },
+          [](EvalConfig& c, double limit) { c.episode.decision_time_limit_s = limit; });
+  m.def("evaluate", &evaluate, py::arg("policy"), py::arg("observation"), py::arg("config"));
   m.def("derive_seed", [](uint64_t seed, const std::vector<uint64_t>& stream) {
     uint64_t s = seed;
     switch (stream.size()) {
