@@ -41,7 +41,7 @@ def main():
     print(result)
     for key in ("success_rate", "completion", "mean_speed"):
         m = result.metrics[key]
-        print(f"  {key}: {m['mean']:.3f} [{m['lo']:.3f}, {m['hi']:.3f}]")
+        print(f"  {key}: {m['mean']:.3f} [{m['low']:.3f}, {m['high']:.3f}]")
 
     row = {"name": attribute.lower(), "label": args.label or attribute, "controller": name, "config": {},
            "sets": ["python"], "paper": None}
@@ -49,12 +49,11 @@ def main():
     rows_file.write_text(json.dumps({"rows": [row]}, indent=2) + "\n")
     command = [args.offroad, "table", "--plugin", name, "--rows-file", str(rows_file), "--rows",
                f"{row['name']},{args.others}", "--jobs", str(args.jobs), "--out",
-               str(out / "table"), "--overwrite"]
+               str(out / "table"), "--name", "table", "--overwrite"]
     if args.routes > 0:
         command += ["--routes", str(args.routes)]
     print("running:", " ".join(command))
-    subprocess.run(command, check=True, env=dict(os.environ))
-    print((out / "table" / "table.md").read_text())
+    subprocess.run(command, check=True, env=dict(os.environ))  # prints the table; files in OUT/table/
 
 
 if __name__ == "__main__":
