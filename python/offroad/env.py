@@ -60,6 +60,8 @@ class DrivingEnv(_Base):
             raise _offroad.InputError(f"reset(): no options are known, got {sorted(options)}")
         if seed is not None:
             self._base_seed, self._episode = int(seed), 0
+        if HAVE_GYMNASIUM:  # pragma: no cover - seeds gymnasium's np_random, as its checker expects
+            super().reset(seed=seed)
         vector, image = self._env.reset(episode_seed(self._base_seed, self._episode))
         self._episode += 1
         self._done = False

@@ -57,7 +57,7 @@ extern "C" __attribute__((visibility("default"))) void offroad_python_register(o
   }
   const std::string observation =
       py::hasattr(policy, "observation") ? py::str(policy.attr("observation")).cast<std::string>() : "state";
-  const offroad::python::ObservationKind kind = offroad::python::parse_observation_kind(observation);
+  const offroad::ObservationKind kind = offroad::parse_observation_kind(observation);
   registry.add(offroad::python::python_controller_factory(
       name, "Python policy " + module_name + "." + attribute + " (" + observation + " observation)", policy, kind));
 }
