@@ -90,7 +90,7 @@ struct Recorder {
     e.outcome = outcome_name(outcome);
     e.detail = fault;
     e.success = outcome == Outcome::success;
-    e.completion = episode_completion(outcome, world.max_progress(), world.route().length());
+    e.completion = world.completion();
     e.steps = rewards.size();
     e.shard = "shards/" + e.route + "-seed" + std::to_string(seed) + ".npz";
 

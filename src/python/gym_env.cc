@@ -49,7 +49,7 @@ EnvInfo GymEnv::info() const {
   if (!world) return info;
   info.route = world->route().id;
   info.outcome = outcome_name(world->outcome());
-  info.completion = episode_completion(world->outcome(), world->max_progress(), world->route().length());
+  info.completion = world->completion();
   info.progress_m = world->progress();
   info.time_s = world->time();
   info.collisions = world->collisions();

@@ -19,7 +19,7 @@ namespace offroad::python {
 struct EnvInfo {
   std::string route;           ///< the route's id
   std::string outcome;         ///< outcome_name: "none" while running, then success, timeout, rollover, ...
-  double completion = 0.0;     ///< as the harness records it (harness/episode.h, episode_completion)
+  double completion = 0.0;     ///< as the harness records it (World::completion, docs/metrics.md)
   double progress_m = 0.0;     ///< arc length along the reference path now
   double time_s = 0.0;
   int collisions = 0;
