@@ -465,6 +465,8 @@ void add_render(CLI::App& app) {
     cfg->suite = s.name;
     if (compare->empty()) {
       cfg->controller_config = parse_config(*config_text);
+      if (is_python_controller(cfg->controller) && !default_registry().contains(cfg->controller))
+        load_python_controller(cfg->controller, default_registry());
       const EpisodeRecord record = render_episode_video(*cfg, default_registry());
       std::printf("%s on %s: %s (completion %.2f, %.1f m/s); wrote %s\n", cfg->controller.c_str(),
                   record.route.c_str(), outcome_name(record.outcome), record.completion, record.mean_speed,
@@ -481,6 +483,9 @@ void add_render(CLI::App& app) {
       a.config = parse_config((*compare_configs)[0]);
       b.config = parse_config((*compare_configs)[1]);
     }
+    for (const ComparedController* side : {&a, &b})
+      if (is_python_controller(side->name) && !default_registry().contains(side->name))
+        load_python_controller(side->name, default_registry());
     const auto records = render_comparison_video(*cfg, a, b, default_registry());
     for (const auto& record : records)
       std::printf("%s on %s: %s (completion %.2f, %.1f m/s)\n", record.controller.c_str(), record.route.c_str(),

@@ -1,4 +1,4 @@
-// Python controllers for the command line: `--controller py:module:Callable` (eval) and
+// Python controllers for the command line: `--controller py:module:Callable` (eval, dataset, render) and
 // `--plugin py:module:Callable` (every command that takes --plugin, e.g. a table row naming it).
 // The binary does not link Python: the first such name loads liboffroad_python.so (src/python/bridge.cc),
 // which embeds the interpreter and registers the controller (docs/python.md).

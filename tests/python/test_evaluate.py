@@ -67,6 +67,20 @@ def test_the_cli_runs_the_same_episodes(workdir, offroad_binary):
     assert [deterministic(r) for r in sorted(cli, key=key)] == [deterministic(r) for r in sorted(mine, key=key)]
 
 
+def test_the_cli_renders_a_python_controller(workdir, offroad_binary):
+    """render takes a py: controller by --controller and in --compare, as eval does."""
+    env = dict(os.environ, PYTHONPATH=f"{HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    common = ["--suite", "slopes", "--index", "0", "--max-seconds", "2", "--width", "128", "--height", "72"]
+    for args, name in ((["--controller", "py:policies:Follow"], "single.mp4"),
+                       (["--compare", "py:policies:Follow,pid"], "compare.mp4")):
+        video = workdir / name
+        done = subprocess.run([offroad_binary, "render", *args, *common, "--out", str(video)], env=env,
+                              capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr
+        assert "py:policies:Follow on slopes-01" in done.stdout
+        assert video.stat().st_size > 1000
+
+
 def test_the_cli_names_a_missing_module_or_callable(offroad_binary):
     env = dict(os.environ, PYTHONPATH=f"{HERE}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
     for name, message in (("py:no_such_module:X", "No module named 'no_such_module'"),
