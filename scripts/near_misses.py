@@ -17,7 +17,8 @@ runs = sys.argv[1] if len(sys.argv) > 1 else "results/runs"
 goals = {}
 for path in glob.glob("scenarios/*.json"):
     suite = json.load(open(path))
-    for route in suite.get("routes", []):
+    routes = suite.get("routes")
+    for route in routes if isinstance(routes, list) else []:
         goals[route["id"]] = (route["goal"]["x"], route["goal"]["y"])
 
 counts = collections.Counter()
