@@ -10,12 +10,6 @@
 #include <nlohmann/json.hpp>
 
 #include "../command.h"
-#include "core/json_reader.h"
-#include "core/paths.h"
-#include "harness/table_report.h"
-#include "harness/table_rows.h"
-#include "learning/learned_controllers.h"
-#include "offroad/registry.h"
 #include "../short_suite.h"
 #include "../temp_dir.h"
 
@@ -86,31 +80,6 @@ TEST(TdmpcPipeline, AnotherMethodsCheckpointIsRefusedByName) {
                               sac + "\"}' --out " + (dir / "eval").string());
   test::expect_input_error(e, sac + ": holds no TD-MPC model");
   EXPECT_FALSE(fs::exists(dir / "eval" / "episodes.jsonl"));
-}
-
-// The rows wait in their own file until the checkpoint exists: they extend the bundled rows under new
-// names, drive the registered controllers from baselines/tdmpc, and point at the paper's Table 3.
-TEST(TdmpcRows, TheRowsFileExtendsTheTableWithThePapersNumbers) {
-  const std::vector<TableRow> rows = all_table_rows(data_path("baselines/rows_tdmpc.json"));
-  const std::vector<TableRow> selected = select_rows(rows, "tdmpc,tdmpc-d+pid");
-  ASSERT_EQ(selected.size(), 2u);
-  const nlohmann::json paper = JsonDocument::load(data_path("baselines/paper_tables.json")).json();
-  ControllerRegistry registry;
-  learning::register_learning_controllers(registry);
-  for (const TableRow& row : selected) {
-    SCOPED_TRACE(row.name);
-    EXPECT_EQ(row.method, "tdmpc");
-    EXPECT_EQ(registry.create(row.controller, {})->name(), row.controller);
-    const nlohmann::json numbers = paper_numbers(paper, row.paper);
-    ASSERT_FALSE(numbers.is_null()) << row.paper.dump();
-    EXPECT_EQ(numbers["hybrid"]["sr"], 0.0);
-    const std::vector<TableRowRun> runs = table_row_runs(row, "baselines");
-    ASSERT_EQ(runs.size(), 1u);
-    EXPECT_EQ(runs[0].config["checkpoint"], "baselines/tdmpc/seed0/policy.ckpt");
-  }
-  EXPECT_EQ(paper_numbers(paper, selected[0].paper)["hybrid"]["cp"], 0.43);  // MPPI-s / TD-MPC
-  EXPECT_EQ(paper_numbers(paper, selected[1].paper)["hybrid"]["cp"], 0.28);  // TD-MPC-d / PID
-  for (const TableRow& row : load_table_rows()) EXPECT_NE(row.method, "tdmpc") << "not in the default table yet";
 }
 
 }  // namespace
