@@ -76,6 +76,8 @@ IqlTrainer::IqlTrainer(ActorCritic& policy, const TeacherData& data, const IqlCo
       policy_optimizer_(policy.parameters(), nn::AdamConfig{config.actor_learning_rate}),
       q_optimizer_(nn::collect_parameters({{"q1", &q1_}, {"q2", &q2_}}), nn::AdamConfig{config.critic_learning_rate}),
       value_optimizer_(value_.parameters(), nn::AdamConfig{config.critic_learning_rate}),
+      pool_(kUpdateShards, ThreadPool::Caller::works),
+      pass_(policy, pool_, kUpdateShards),
       minibatch_rng_(derive_seed(config.seed, {hash_name("iql-minibatches")})) {
   validate(config);
   const ObservationBatch& obs = data.buffer.observations;
@@ -158,20 +160,25 @@ double IqlTrainer::q_loss(const IqlBatch& b, bool accumulate) {
 }
 
 double IqlTrainer::policy_loss(const IqlBatch& b, bool accumulate, double* mean_weight) {
+  return policy_loss(pass_, b, accumulate, mean_weight);
+}
+
+double IqlTrainer::policy_loss(ActorCriticPass& pass, const IqlBatch& b, bool accumulate, double* mean_weight) {
+  OFFROAD_CHECK(&pass.policy() == &policy_, "iql: the pass must run the trainer's policy");
   const int n = b.size();
   const nn::RowVector advantage = target_q(b) - value_.forward(b.critic_input);
   nn::RowVector weight(n);
   for (int i = 0; i < n; ++i)
     weight(i) = static_cast<float>(std::min(std::exp(config_.temperature * advantage(i)), config_.max_weight));
-  ActorCriticTape tape;
-  const nn::Matrix mean = policy_.forward(b.student.vector, b.student.image, accumulate ? &tape : nullptr, false).mean;
+  // The whole minibatch's weights and loss; only the policy's passes run on the shards.
+  const nn::Matrix mean = pass.forward(b.student.vector, b.student.image, accumulate, false).mean;
   const nn::RowVector log_prob = policy_.distribution().log_prob(mean, b.actions);
   const double loss = -(weight.cast<double>().array() * log_prob.cast<double>().array()).sum() / n;
   if (mean_weight) *mean_weight = weight.cast<double>().mean();
   if (accumulate) {
     const nn::RowVector grad_log_prob = -weight / float(n);
     const nn::Matrix grad_mean = policy_.distribution().log_prob_backward(mean, b.actions, grad_log_prob);
-    policy_.backward(grad_mean, nullptr, tape);
+    pass.backward(grad_mean, nullptr);
   }
   return loss;
 }

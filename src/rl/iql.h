@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "rl/actor_critic.h"
+#include "rl/actor_critic_pass.h"
 #include "nn/layers.h"
 #include "nn/normalizer.h"
 #include "nn/optim.h"
@@ -98,7 +99,11 @@ class IqlTrainer {
   /// parameters (V; Q_1 and Q_2; the policy), which the caller zeroes.
   double value_loss(const IqlBatch& batch, bool accumulate);
   double q_loss(const IqlBatch& batch, bool accumulate);
+  /// The policy loss through the trainer's own 2-shard pass (as update() runs it).
   double policy_loss(const IqlBatch& batch, bool accumulate, double* mean_weight = nullptr);
+  /// The same through `pass` over the trainer's policy (e.g. a SerialPass: the one-thread
+  /// gradient the 2-shard one is checked against).
+  double policy_loss(ActorCriticPass& pass, const IqlBatch& batch, bool accumulate, double* mean_weight = nullptr);
 
   nn::Sequential& value_network() { return value_; }
   nn::Sequential& q_network(int k) { return k == 0 ? q1_ : q2_; }
@@ -124,6 +129,10 @@ class IqlTrainer {
   nn::RunningNormalizer critic_normalizer_;
   nn::Sequential q1_, q2_, q1_target_, q2_target_, value_;
   nn::Adam policy_optimizer_, q_optimizer_, value_optimizer_;
+  /// The policy's minibatch passes on kUpdateShards contiguous column shards (rl/actor_critic_pass.h;
+  /// the critics are small MLPs and stay on the calling thread).
+  ThreadPool pool_;
+  ShardedPass pass_;
   Rng minibatch_rng_;
   long long iteration_ = 0, gradient_steps_ = 0;
   std::chrono::steady_clock::time_point start_;

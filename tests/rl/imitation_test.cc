@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "../nn/gradient_check.h"
+#include "rl/actor_critic_pass.h"
 #include "rl/bc.h"
 #include "rl/dagger.h"
 #include "rl/iql.h"
@@ -260,6 +261,57 @@ TEST(Iql, UpdatesLowerEachLossOnAFixedBatch) {
   EXPECT_EQ(stats.teacher_minibatches, config.steps_per_iteration);
   EXPECT_TRUE(std::isfinite(stats.q_loss) && std::isfinite(stats.value_loss) && std::isfinite(stats.policy_loss));
   EXPECT_TRUE(std::isnan(stats.tad_loss));
+}
+
+std::vector<nn::Matrix> parameter_values(nn::Module& module) {
+  std::vector<nn::Matrix> values;
+  for (const nn::NamedParameter& p : module.parameters()) values.push_back(p.parameter->value);
+  return values;
+}
+
+TEST(Iql, PolicyGradientOnTwoShardsEqualsTheOneThreadOneAndTrainingsRepeatBitForBit) {
+  const TeacherData data = point_mass_teacher_data(4, 32, 12);
+  ActorCritic policy({4, 0, 0, 0, 4}, 2, smooth_config(), 8);
+  IqlTrainer iql(policy, data, small_iql());
+  for (int k = 0; k < 10; ++k) iql.update(iql.batch(first_indices(24)));
+  const IqlBatch batch = iql.batch(first_indices(25));  // odd: shards of 12 and 13
+  policy.zero_grad();
+  double sharded_weight = 0, serial_weight = 0;
+  const double sharded_loss = iql.policy_loss(batch, true, &sharded_weight);
+  const std::vector<nn::NamedParameter> parameters = policy.parameters();
+  std::vector<nn::Matrix> sharded;
+  for (const nn::NamedParameter& p : parameters) sharded.push_back(p.parameter->grad);
+  policy.zero_grad();
+  SerialPass serial(policy);
+  const double serial_loss = iql.policy_loss(serial, batch, true, &serial_weight);
+  EXPECT_NEAR(sharded_loss, serial_loss, 1e-6 * (1.0 + std::abs(serial_loss)));
+  EXPECT_EQ(sharded_weight, serial_weight);  // the weights are the whole minibatch's, on one thread
+  int compared = 0;
+  for (size_t i = 0; i < parameters.size(); ++i) {
+    const nn::Matrix& one = parameters[i].parameter->grad;
+    if (one.cwiseAbs().maxCoeff() == 0.0f) continue;  // the unused critic head
+    const double scale = 1.0 + one.cwiseAbs().maxCoeff();
+    EXPECT_LE((sharded[i] - one).cwiseAbs().maxCoeff(), 2e-5 * scale) << parameters[i].name;
+    ++compared;
+  }
+  EXPECT_GT(compared, 3);
+
+  // Two trainings from the same seeds: every network bit for bit.
+  const auto train = [&](ActorCritic& p) {
+    IqlTrainer t(p, data, small_iql());
+    for (int i = 0; i < 3; ++i) t.iterate();
+    std::vector<nn::Matrix> all = parameter_values(p);
+    for (nn::Module* m : {static_cast<nn::Module*>(&t.value_network()), static_cast<nn::Module*>(&t.q_network(0)),
+                          static_cast<nn::Module*>(&t.q_network(1))})
+      for (const nn::Matrix& v : parameter_values(*m)) all.push_back(v);
+    return all;
+  };
+  ActorCritic first({4, 0, 0, 0, 4}, 2, smooth_config(), 9), second({4, 0, 0, 0, 4}, 2, smooth_config(), 9);
+  const std::vector<nn::Matrix> a = train(first), b = train(second);
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i], b[i]) << "parameter " << i;
+  ActorCritic untrained({4, 0, 0, 0, 4}, 2, smooth_config(), 9);
+  EXPECT_NE(parameter_values(first), parameter_values(untrained));  // the trainings did train
 }
 
 TEST(Iql, RefusesDataWithoutPrivilegedObservationsOrNextStates) {
