@@ -8,7 +8,8 @@
 // BM_StudentInference / BM_TeacherInference time one action on one core (items_per_second =
 // actions/s). BM_StudentUpdateStep times one PPO minibatch of 256 (loss, backward) for the same
 // network, on one thread (/serial) and as PpoTrainer::update runs it, 2 shards on 2 threads
-// (/sharded), in wall time.
+// (/sharded), in wall time; BM_IqlUpdateStep one IQL gradient step (/sharded as IqlTrainer runs it,
+// /serial with its policy pass on one thread) and BM_SacUpdateStep SAC's two losses' passes.
 //
 // Run as `rl_bench` (bench_main.cc sets LP_NUM_THREADS=0, like the CLI).
 #include <benchmark/benchmark.h>
@@ -21,7 +22,9 @@
 #include "learning/policy_checkpoint.h"
 #include "learning/training_pipeline.h"
 #include "rl/actor_critic_pass.h"
+#include "rl/iql.h"
 #include "rl/losses.h"
+#include "rl/sac.h"
 #include "scenario/suite.h"
 
 namespace offroad::learning {
@@ -190,6 +193,85 @@ void update_step(benchmark::State& state, bool sharded) {
 void BM_StudentUpdateStep(benchmark::State& s, bool sharded) { update_step(s, sharded); }
 BENCHMARK_CAPTURE(BM_StudentUpdateStep, serial, false)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_StudentUpdateStep, sharded, true)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Random observations (vector in [-1, 1], image in [0, 1], privileged in [-1, 1]) for `layout`.
+rl::ObservationBatch random_observations(const rl::ObservationLayout& layout, int n, Rng& rng) {
+  rl::ObservationBatch b = rl::ObservationBatch::zeros(layout, n);
+  for (nn::Matrix* m : {&b.vector, &b.privileged})
+    for (Eigen::Index i = 0; i < m->size(); ++i) m->data()[i] = static_cast<float>(rng.uniform(-1.0, 1.0));
+  for (Eigen::Index i = 0; i < b.image.size(); ++i) b.image.data()[i] = static_cast<float>(rng.uniform());
+  return b;
+}
+
+// One IQL gradient step (IqlTrainer::update: V, policy, Q, targets) on a minibatch of 256 of a
+// random teacher buffer, for the student network and the full profile's critics on the teacher's
+// privileged observation; /sharded as update() runs it (the policy's passes on 2 shards), /serial
+// its policy loss through a SerialPass (the critics' steps are the same in both).
+void BM_IqlUpdateStep(benchmark::State& state, bool sharded) {
+  const DrivingObservationConfig inputs;
+  rl::ActorCriticConfig config;
+  config.actor_hidden = config.critic_hidden = {128, 128};
+  rl::ObservationLayout layout = policy_layout(PolicyRole::student, inputs);
+  layout.privileged_size = policy_layout(PolicyRole::teacher, inputs).vector_size;
+  rl::ActorCritic policy(policy_layout(PolicyRole::student, inputs), 2, config, 1);
+  Rng rng(3);
+  const int steps = 128, envs = 8, n = 256;
+  rl::TeacherData data{rl::RolloutBuffer(steps, envs, layout, 2), {}, {}, {}, {}};
+  data.buffer.observations = random_observations(layout, steps * envs, rng);
+  data.last_observations = random_observations(layout, envs, rng);
+  for (Eigen::Index i = 0; i < data.buffer.actions.size(); ++i)
+    data.buffer.actions.data()[i] = static_cast<float>(rng.uniform(-1.0, 1.0));
+  for (float& r : data.buffer.rewards) r = static_cast<float>(rng.uniform());
+  rl::IqlConfig iql_config = train_profile("full").iql;
+  rl::IqlTrainer iql(policy, data, iql_config);
+  std::vector<int> indices(n);
+  for (int& i : indices) i = static_cast<int>(rng.below(static_cast<uint64_t>(steps * envs)));
+  const rl::IqlBatch batch = iql.batch(indices);
+  rl::SerialPass serial(policy);
+  for (auto _ : state) {
+    if (sharded) {
+      benchmark::DoNotOptimize(iql.update(batch));
+    } else {
+      // update()'s steps with the policy loss on one thread
+      iql.value_network().zero_grad();
+      benchmark::DoNotOptimize(iql.value_loss(batch, true));
+      policy.zero_grad();
+      benchmark::DoNotOptimize(iql.policy_loss(serial, batch, true));
+      iql.q_network(0).zero_grad();
+      iql.q_network(1).zero_grad();
+      benchmark::DoNotOptimize(iql.q_loss(batch, true));
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+}
+BENCHMARK_CAPTURE(BM_IqlUpdateStep, serial, false)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_IqlUpdateStep, sharded, true)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// SAC's critic and actor losses with their backward passes (SacTrainer::update_on without the
+// optimiser steps) on a minibatch of 256 for the full profile's camera SAC networks, on one
+// thread (SAC's update is not sharded yet).
+void BM_SacUpdateStep(benchmark::State& state) {
+  const DrivingObservationConfig inputs;
+  const rl::ObservationLayout layout = policy_layout(PolicyRole::student, inputs);
+  rl::SacAgent agent(layout, 2, train_profile("full").sac_network, 0.1, 1);
+  Rng rng(3);
+  const int n = 256;
+  rl::ReplayBatch batch;
+  batch.observations = random_observations(layout, n, rng);
+  batch.next_observations = random_observations(layout, n, rng);
+  batch.actions = nn::Matrix::Random(2, n);
+  batch.rewards = nn::RowVector::Random(n);
+  batch.terminated = nn::RowVector::Zero(n);
+  const nn::Matrix noise = nn::Matrix::Random(2, n), next_noise = nn::Matrix::Random(2, n);
+  for (auto _ : state) {
+    agent.critic.zero_grad();
+    benchmark::DoNotOptimize(rl::critic_loss(agent, batch, next_noise, 0.99, true, nullptr));
+    agent.actor.zero_grad();
+    benchmark::DoNotOptimize(rl::actor_loss(agent, batch, noise, true, nullptr));
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+}
+BENCHMARK(BM_SacUpdateStep)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_StudentInference(benchmark::State& s) { inference(s, PolicyRole::student); }
 void BM_TeacherInference(benchmark::State& s) { inference(s, PolicyRole::teacher); }

@@ -4,6 +4,8 @@
 #include <cmath>
 
 #include "rl/actor_critic.h"
+#include "rl/actor_critic_pass.h"
+#include "rl/sac_shards.h"
 #include "rl/squashed_policy.h"
 #include "offroad/error.h"
 
@@ -262,7 +264,12 @@ ReplayBatch SacAgent::normalized(ReplayBatch batch) const {
 
 double critic_loss(SacAgent& agent, const ReplayBatch& b, const nn::Matrix& next_noise, double gamma, bool accumulate,
                    double* q_mean) {
-  const int n = b.size();
+  return critic_loss_part(agent, b, next_noise, gamma, accumulate, q_mean, b.size());
+}
+
+double critic_loss_part(SacAgent& agent, const ReplayBatch& b, const nn::Matrix& next_noise, double gamma,
+                        bool accumulate, double* q_mean, int total) {
+  const int n = total;
   const double alpha = agent.alpha();
   // The target: a' from the current policy at s', the smaller target Q, the entropy term.
   const SacActor::Output next = agent.actor.forward(b.next_observations.vector, b.next_observations.image, nullptr);
@@ -270,8 +277,8 @@ double critic_loss(SacAgent& agent, const ReplayBatch& b, const nn::Matrix& next
   const SacCritic::Output target = agent.target_critic.heads(
       agent.target_critic.features(b.next_observations.vector, b.next_observations.image, nullptr), a_next.action,
       nullptr);
-  nn::RowVector y(n);
-  for (int j = 0; j < n; ++j) {
+  nn::RowVector y(b.size());
+  for (int j = 0; j < b.size(); ++j) {
     const double soft_value = std::min(target.q1(j), target.q2(j)) - alpha * a_next.log_prob(j);
     y(j) = static_cast<float>(b.rewards(j) + gamma * (1.0 - b.terminated(j)) * soft_value);
   }
@@ -281,8 +288,8 @@ double critic_loss(SacAgent& agent, const ReplayBatch& b, const nn::Matrix& next
   const SacCritic::Output q =
       agent.critic.heads(agent.critic.features(b.observations.vector, b.observations.image, t), b.actions, t);
   double loss = 0.0, mean = 0.0;
-  nn::RowVector grad_q1(n), grad_q2(n);
-  for (int j = 0; j < n; ++j) {
+  nn::RowVector grad_q1(b.size()), grad_q2(b.size());
+  for (int j = 0; j < b.size(); ++j) {
     const double d1 = double(q.q1(j)) - y(j), d2 = double(q.q2(j)) - y(j);
     loss += 0.5 * (d1 * d1 + d2 * d2) / n;
     mean += double(q.q1(j)) / n;
@@ -296,7 +303,12 @@ double critic_loss(SacAgent& agent, const ReplayBatch& b, const nn::Matrix& next
 
 double actor_loss(SacAgent& agent, const ReplayBatch& b, const nn::Matrix& noise, bool accumulate,
                   nn::RowVector* log_probs) {
-  const int n = b.size();
+  return actor_loss_part(agent, b, noise, accumulate, log_probs, b.size());
+}
+
+double actor_loss_part(SacAgent& agent, const ReplayBatch& b, const nn::Matrix& noise, bool accumulate,
+                       nn::RowVector* log_probs, int total) {
+  const int n = total, m = b.size();
   const double alpha = agent.alpha();
   SacActorTape actor_tape;
   const SacActor::Output out =
@@ -307,8 +319,8 @@ double actor_loss(SacAgent& agent, const ReplayBatch& b, const nn::Matrix& noise
   SacCriticTape critic_tape;
   const SacCritic::Output q = agent.critic.heads(features, s.action, accumulate ? &critic_tape : nullptr);
   double loss = 0.0;
-  nn::RowVector grad_q1 = nn::RowVector::Zero(n), grad_q2 = nn::RowVector::Zero(n);
-  for (int j = 0; j < n; ++j) {
+  nn::RowVector grad_q1 = nn::RowVector::Zero(m), grad_q2 = nn::RowVector::Zero(m);
+  for (int j = 0; j < m; ++j) {
     const bool first = q.q1(j) <= q.q2(j);
     loss += (alpha * s.log_prob(j) - (first ? q.q1(j) : q.q2(j))) / n;
     (first ? grad_q1 : grad_q2)(j) = static_cast<float>(-1.0 / n);
@@ -316,7 +328,7 @@ double actor_loss(SacAgent& agent, const ReplayBatch& b, const nn::Matrix& noise
   if (accumulate) {
     const nn::Matrix grad_action = agent.critic.backward(grad_q1, grad_q2, critic_tape);
     agent.critic.zero_grad();
-    const nn::RowVector grad_log_prob = nn::RowVector::Constant(n, static_cast<float>(alpha / n));
+    const nn::RowVector grad_log_prob = nn::RowVector::Constant(m, static_cast<float>(alpha / n));
     nn::Matrix grad_mean, grad_log_std;
     nn::tanh_gaussian::sample_backward(out.log_std, s, grad_action, grad_log_prob, &grad_mean, &grad_log_std);
     agent.actor.backward(grad_mean, grad_log_std, actor_tape);
@@ -343,6 +355,8 @@ SacTrainer::SacTrainer(VecEnv& env, SacAgent& agent, const SacConfig& config)
       actor_optimizer_(agent.actor.parameters(), nn::AdamConfig{config.actor_learning_rate}),
       critic_optimizer_(agent.critic.parameters(), nn::AdamConfig{config.critic_learning_rate}),
       alpha_optimizer_({nn::NamedParameter{"log_alpha", &agent.log_alpha}}, nn::AdamConfig{config.alpha_learning_rate}),
+      pool_(kUpdateShards, ThreadPool::Caller::works),
+      shards_(std::make_unique<SacShards>(agent, pool_, kUpdateShards)),
       replay_(config.replay_capacity, env.layout(), env.action_size(), config.image_range),
       action_rng_(derive_seed(config.seed, {hash_name("sac-actions")})),
       sample_rng_(derive_seed(config.seed, {hash_name("sac-replay")})),
@@ -356,6 +370,8 @@ SacTrainer::SacTrainer(VecEnv& env, SacAgent& agent, const SacConfig& config)
   observations_ = env_.reset_all(derive_seed(config.seed, {hash_name("sac-envs")}));
   start_ = std::chrono::steady_clock::now();
 }
+
+SacTrainer::~SacTrainer() = default;
 
 void SacTrainer::set_teacher_data(const TeacherData& data) {
   const RolloutBuffer& buffer = data.buffer;
@@ -388,13 +404,14 @@ SacLossTerms SacTrainer::update_on(const ReplayBatch& batch) {
   terms.alpha = agent_.alpha();
 
   critic_optimizer_.zero_grad();
-  terms.q_loss = critic_loss(agent_, batch, standard_normal(a, n, noise_rng_), config_.gamma, true, &terms.q_mean);
+  // Both steps' passes on the shards (rl/sac_shards.h); the noise is drawn for the whole minibatch.
+  terms.q_loss = shards_->critic_loss(batch, standard_normal(a, n, noise_rng_), config_.gamma, true, &terms.q_mean);
   if (config_.max_grad_norm > 0) nn::clip_grad_norm(critic_optimizer_.parameters(), config_.max_grad_norm);
   critic_optimizer_.step();
 
   actor_optimizer_.zero_grad();
   nn::RowVector log_probs;
-  terms.actor_loss = actor_loss(agent_, batch, standard_normal(a, n, noise_rng_), true, &log_probs);
+  terms.actor_loss = shards_->actor_loss(batch, standard_normal(a, n, noise_rng_), true, &log_probs);
   if (config_.max_grad_norm > 0) nn::clip_grad_norm(actor_optimizer_.parameters(), config_.max_grad_norm);
   actor_optimizer_.step();
   terms.entropy = -log_probs.cast<double>().mean();

@@ -52,6 +52,7 @@
 #include <optional>
 #include <vector>
 
+#include "core/thread_pool.h"
 #include "nn/checkpoint.h"
 #include "nn/distributions.h"
 #include "nn/layers.h"
@@ -233,15 +234,25 @@ double critic_loss(SacAgent& agent, const ReplayBatch& batch, const nn::Matrix& 
 /// back-propagated through for dQ/da and then cleared). `log_probs` (optional) receives log pi(a~|s).
 double actor_loss(SacAgent& agent, const ReplayBatch& batch, const nn::Matrix& noise, bool accumulate,
                   nn::RowVector* log_probs = nullptr);
+/// critic_loss's and actor_loss's part for some columns of a minibatch of `total` samples: the
+/// per-sample terms (loss, gradients, q_mean) are divided by `total`, so the parts of the columns
+/// add up to the whole minibatch's (SacShards). With total = batch.size() they are the functions above.
+double critic_loss_part(SacAgent& agent, const ReplayBatch& batch, const nn::Matrix& next_noise, double gamma,
+                        bool accumulate, double* q_mean, int total);
+double actor_loss_part(SacAgent& agent, const ReplayBatch& batch, const nn::Matrix& noise, bool accumulate,
+                       nn::RowVector* log_probs, int total);
 /// L_alpha for the sampled log pi; with `accumulate`, adds dL_alpha/dlog_alpha into its gradient.
 double alpha_loss(SacAgent& agent, const nn::RowVector& log_probs, double target_entropy, bool accumulate);
 
 // ---- trainer ---------------------------------------------------------------------------------
 
+class SacShards;
+
 class SacTrainer {
  public:
   /// `env` and `agent` must outlive the trainer; the envs are reset here from the config's seed.
   SacTrainer(VecEnv& env, SacAgent& agent, const SacConfig& config);
+  ~SacTrainer();
 
   /// SAC+teacher: stores the teacher's transitions (student observations, the teacher's actions
   /// clipped to [-1, 1] as the env received them, rewards, terminal flags; s' as TeacherData
@@ -282,6 +293,9 @@ class SacTrainer {
   SacConfig config_;
   double target_entropy_;
   nn::Adam actor_optimizer_, critic_optimizer_, alpha_optimizer_;
+  /// The critic and actor steps' passes on kUpdateShards column shards (rl/sac_shards.h).
+  ThreadPool pool_;
+  std::unique_ptr<SacShards> shards_;
   ReplayBuffer replay_;
   ObservationBatch observations_;
   Rng action_rng_, sample_rng_, noise_rng_;

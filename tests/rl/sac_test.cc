@@ -9,7 +9,9 @@
 
 #include "../nn/gradient_check.h"
 #include "rl/policy.h"
+#include "rl/actor_critic_pass.h"
 #include "rl/sac.h"
+#include "rl/sac_shards.h"
 #include "offroad/error.h"
 #include "rl_point_mass.h"
 
@@ -355,6 +357,89 @@ TEST(SacLearning, PointMassReturnRisesClearly) {
   EXPECT_TRUE(std::isfinite(last.q_loss));
   EXPECT_TRUE(std::isnan(last.teacher_sample_fraction)) << "no teacher data";
   EXPECT_EQ(last.env_steps, 4 * 50 * 30);
+}
+
+std::vector<nn::Matrix> grads_of(nn::Module& module) {
+  std::vector<nn::Matrix> out;
+  for (const nn::NamedParameter& p : module.parameters()) out.push_back(p.parameter->grad);
+  return out;
+}
+
+void expect_close_grads(const std::vector<nn::Matrix>& sharded, const std::vector<nn::Matrix>& one, const char* what) {
+  ASSERT_EQ(sharded.size(), one.size());
+  for (size_t i = 0; i < one.size(); ++i) {
+    const double scale = 1.0 + one[i].cwiseAbs().maxCoeff();
+    EXPECT_LE((sharded[i] - one[i]).cwiseAbs().maxCoeff(), 2e-5 * scale) << what << " parameter " << i;
+  }
+}
+
+TEST(SacShards, TwoShardGradientsEqualTheOneThreadOnesAndRepeatBitForBit) {
+  SacAgent agent(kImageLayout, 2, small_network(), 0.3, 13);
+  for (nn::NamedParameter& p : agent.target_critic.parameters()) p.parameter->value.array() += 0.05f;
+  Rng rng(6);
+  const ReplayBatch batch = random_batch(kImageLayout, 11, rng);  // odd: shards of 5 and 6
+  const nn::Matrix next_noise = random_matrix(2, 11, rng), noise = random_matrix(2, 11, rng);
+  ThreadPool pool(kUpdateShards, ThreadPool::Caller::works);
+  SacShards shards(agent, pool, kUpdateShards);
+
+  double q_one = 0, q_sharded = 0;
+  agent.critic.zero_grad();
+  const double critic_one = critic_loss(agent, batch, next_noise, 0.9, true, &q_one);
+  const std::vector<nn::Matrix> critic_grads = grads_of(agent.critic);
+  agent.critic.zero_grad();
+  const double critic_sharded = shards.critic_loss(batch, next_noise, 0.9, true, &q_sharded);
+  EXPECT_NEAR(critic_sharded, critic_one, 1e-6 * (1.0 + std::abs(critic_one)));
+  EXPECT_NEAR(q_sharded, q_one, 1e-6 * (1.0 + std::abs(q_one)));
+  expect_close_grads(grads_of(agent.critic), critic_grads, "critic");
+  const std::vector<nn::Matrix> critic_sharded_grads = grads_of(agent.critic);
+
+  nn::RowVector log_one, log_sharded;
+  agent.actor.zero_grad();
+  const double actor_one = actor_loss(agent, batch, noise, true, &log_one);
+  const std::vector<nn::Matrix> actor_grads = grads_of(agent.actor);
+  agent.actor.zero_grad();
+  const double actor_sharded = shards.actor_loss(batch, noise, true, &log_sharded);
+  EXPECT_NEAR(actor_sharded, actor_one, 1e-6 * (1.0 + std::abs(actor_one)));
+  ASSERT_EQ(log_sharded.size(), log_one.size());
+  EXPECT_LE((log_sharded - log_one).cwiseAbs().maxCoeff(), 2e-5 * (1.0 + log_one.cwiseAbs().maxCoeff()));
+  expect_close_grads(grads_of(agent.actor), actor_grads, "actor");
+  for (const nn::Matrix& g : grads_of(agent.critic)) EXPECT_EQ(g.cwiseAbs().maxCoeff(), 0.0f) << "actor_loss clears the critic";
+
+  // Again, after the agent's values moved: the replicas follow, and the result repeats bit for bit.
+  std::vector<nn::Matrix> original;
+  for (nn::NamedParameter& p : agent.critic.parameters()) original.push_back(p.parameter->value);
+  for (nn::NamedParameter& p : agent.critic.parameters()) p.parameter->value.array() *= 1.01f;
+  agent.critic.zero_grad();
+  critic_loss(agent, batch, next_noise, 0.9, true);
+  const std::vector<nn::Matrix> moved = grads_of(agent.critic);
+  agent.critic.zero_grad();
+  shards.critic_loss(batch, next_noise, 0.9, true);
+  expect_close_grads(grads_of(agent.critic), moved, "critic after a change");
+  const std::vector<nn::NamedParameter> critic_parameters = agent.critic.parameters();
+  for (size_t i = 0; i < critic_parameters.size(); ++i) critic_parameters[i].parameter->value = original[i];
+  agent.critic.zero_grad();
+  shards.critic_loss(batch, next_noise, 0.9, true);
+  const std::vector<nn::Matrix> repeated = grads_of(agent.critic);
+  for (size_t i = 0; i < repeated.size(); ++i) EXPECT_EQ(repeated[i], critic_sharded_grads[i]) << "parameter " << i;
+}
+
+TEST(SacShards, TwoTrainingsAreBitIdentical) {
+  const auto train = [] {
+    auto envs = make_point_mass_envs(4);
+    SacAgent agent(envs->layout(), 2, point_mass_network(), 0.1, 3);
+    SacConfig config = point_mass_config(4 * 50 * 3);
+    SacTrainer trainer(*envs, agent, config);
+    while (trainer.iteration() < trainer.total_iterations()) trainer.iterate();
+    EXPECT_GT(trainer.updates(), 0);
+    std::vector<nn::Matrix> values;
+    for (nn::Module* m : {static_cast<nn::Module*>(&agent.actor), static_cast<nn::Module*>(&agent.critic)})
+      for (const nn::NamedParameter& p : m->parameters()) values.push_back(p.parameter->value);
+    values.push_back(agent.log_alpha.value);
+    return values;
+  };
+  const std::vector<nn::Matrix> a = train(), b = train();
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i], b[i]) << "parameter " << i;
 }
 
 TEST(SacConfig, OutOfRangeValuesNameTheField) {
