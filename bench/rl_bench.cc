@@ -9,7 +9,8 @@
 // actions/s). BM_StudentUpdateStep times one PPO minibatch of 256 (loss, backward) for the same
 // network, on one thread (/serial) and as PpoTrainer::update runs it, 2 shards on 2 threads
 // (/sharded), in wall time; BM_IqlUpdateStep one IQL gradient step (/sharded as IqlTrainer runs it,
-// /serial with its policy pass on one thread) and BM_SacUpdateStep SAC's two losses' passes.
+// /serial with its policy pass on one thread) and BM_SacUpdateStep SAC's two losses' passes (/serial,
+// /sharded).
 //
 // Run as `rl_bench` (bench_main.cc sets LP_NUM_THREADS=0, like the CLI).
 #include <benchmark/benchmark.h>
@@ -25,6 +26,7 @@
 #include "rl/iql.h"
 #include "rl/losses.h"
 #include "rl/sac.h"
+#include "rl/sac_shards.h"
 #include "scenario/suite.h"
 
 namespace offroad::learning {
@@ -248,9 +250,9 @@ BENCHMARK_CAPTURE(BM_IqlUpdateStep, serial, false)->Unit(benchmark::kMillisecond
 BENCHMARK_CAPTURE(BM_IqlUpdateStep, sharded, true)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // SAC's critic and actor losses with their backward passes (SacTrainer::update_on without the
-// optimiser steps) on a minibatch of 256 for the full profile's camera SAC networks, on one
-// thread (SAC's update is not sharded yet).
-void BM_SacUpdateStep(benchmark::State& state) {
+// optimiser steps) on a minibatch of 256 for the full profile's camera SAC networks: /serial on one
+// thread (rl/sac.h's functions), /sharded on 2 shards as SacTrainer runs them (rl/sac_shards.h).
+void BM_SacUpdateStep(benchmark::State& state, bool sharded) {
   const DrivingObservationConfig inputs;
   const rl::ObservationLayout layout = policy_layout(PolicyRole::student, inputs);
   rl::SacAgent agent(layout, 2, train_profile("full").sac_network, 0.1, 1);
@@ -263,15 +265,19 @@ void BM_SacUpdateStep(benchmark::State& state) {
   batch.rewards = nn::RowVector::Random(n);
   batch.terminated = nn::RowVector::Zero(n);
   const nn::Matrix noise = nn::Matrix::Random(2, n), next_noise = nn::Matrix::Random(2, n);
+  ThreadPool pool(rl::kUpdateShards, ThreadPool::Caller::works);
+  rl::SacShards shards(agent, pool, rl::kUpdateShards);
   for (auto _ : state) {
     agent.critic.zero_grad();
-    benchmark::DoNotOptimize(rl::critic_loss(agent, batch, next_noise, 0.99, true, nullptr));
+    benchmark::DoNotOptimize(sharded ? shards.critic_loss(batch, next_noise, 0.99, true)
+                                     : rl::critic_loss(agent, batch, next_noise, 0.99, true));
     agent.actor.zero_grad();
-    benchmark::DoNotOptimize(rl::actor_loss(agent, batch, noise, true, nullptr));
+    benchmark::DoNotOptimize(sharded ? shards.actor_loss(batch, noise, true) : rl::actor_loss(agent, batch, noise, true));
   }
   state.SetItemsProcessed(state.iterations() * n);
 }
-BENCHMARK(BM_SacUpdateStep)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_SacUpdateStep, serial, false)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_SacUpdateStep, sharded, true)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_StudentInference(benchmark::State& s) { inference(s, PolicyRole::student); }
 void BM_TeacherInference(benchmark::State& s) { inference(s, PolicyRole::teacher); }
