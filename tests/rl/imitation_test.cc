@@ -179,12 +179,17 @@ std::vector<int> first_indices(int n) {
   return v;
 }
 
+/// `updates` steps on the first 24 samples, so that V, Q and the weights are not at their
+/// initial symmetric values.
+void warm_up(IqlTrainer& iql, int updates) {
+  for (int k = 0; k < updates; ++k) iql.update(iql.batch(first_indices(24)));
+}
+
 TEST(Iql, EachLossGradientMatchesFiniteDifferences) {
   const TeacherData data = point_mass_teacher_data(4, 32, 7);
   ActorCritic policy({4, 0, 0, 0, 4}, 2, smooth_config(), 5);
   IqlTrainer iql(policy, data, small_iql());
-  // some updates first, so that V, Q and the weights are not at their initial symmetric values
-  for (int k = 0; k < 20; ++k) iql.update(iql.batch(first_indices(24)));
+  warm_up(iql, 20);
   const IqlBatch batch = iql.batch(first_indices(24));
 
   iql.value_network().zero_grad();
@@ -201,7 +206,9 @@ TEST(Iql, EachLossGradientMatchesFiniteDifferences) {
     for (const nn::NamedParameter& p : iql.q_network(k).parameters()) {
       const nn::Matrix analytic = p.parameter->grad;
       EXPECT_GT(analytic.norm(), 0.0) << p.name;
-      expect_gradient("Q" + std::to_string(k + 1) + "." + p.name, p.parameter->value, analytic,
+      // (a named prefix: GCC 12's -Wrestrict misfires on the inlined "Q" + to_string(...) chain)
+      const std::string prefix = k == 0 ? "Q1." : "Q2.";
+      expect_gradient(prefix + p.name, p.parameter->value, analytic,
                       [&] { return iql.q_loss(batch, false); });
     }
   }
@@ -273,7 +280,7 @@ TEST(Iql, PolicyGradientOnTwoShardsEqualsTheOneThreadOneAndTrainingsRepeatBitFor
   const TeacherData data = point_mass_teacher_data(4, 32, 12);
   ActorCritic policy({4, 0, 0, 0, 4}, 2, smooth_config(), 8);
   IqlTrainer iql(policy, data, small_iql());
-  for (int k = 0; k < 10; ++k) iql.update(iql.batch(first_indices(24)));
+  warm_up(iql, 10);
   const IqlBatch batch = iql.batch(first_indices(25));  // odd: shards of 12 and 13
   policy.zero_grad();
   double sharded_weight = 0, serial_weight = 0;
