@@ -104,6 +104,8 @@ double SacShards::actor_loss(const ReplayBatch& batch, const nn::Matrix& noise, 
     losses[static_cast<size_t>(s)] = actor_loss_part(a, batch_columns(batch, begin, count), noise.middleCols(begin, count),
                                                      accumulate, &parts[static_cast<size_t>(s)], n);
   });
+  // actor_loss leaves the critic's gradients zero; shard 0 may have had no columns to do it.
+  if (accumulate) agent_.critic.zero_grad();
   double loss = 0.0;
   for (int s = 0; s < shards_; ++s) loss += losses[static_cast<size_t>(s)];
   if (log_probs) {

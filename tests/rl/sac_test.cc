@@ -421,6 +421,16 @@ TEST(SacShards, TwoShardGradientsEqualTheOneThreadOnesAndRepeatBitForBit) {
   shards.critic_loss(batch, next_noise, 0.9, true);
   const std::vector<nn::Matrix> repeated = grads_of(agent.critic);
   for (size_t i = 0; i < repeated.size(); ++i) EXPECT_EQ(repeated[i], critic_sharded_grads[i]) << "parameter " << i;
+
+  // One sample: shard 0 has no columns, the replica does it all.
+  const ReplayBatch one = batch_columns(batch, 3, 1);
+  agent.actor.zero_grad();
+  const double single = actor_loss(agent, one, noise.middleCols(3, 1), true);
+  const std::vector<nn::Matrix> single_grads = grads_of(agent.actor);
+  agent.actor.zero_grad();
+  EXPECT_NEAR(shards.actor_loss(one, noise.middleCols(3, 1), true), single, 1e-6 * (1.0 + std::abs(single)));
+  expect_close_grads(grads_of(agent.actor), single_grads, "actor, one sample");
+  for (const nn::Matrix& g : grads_of(agent.critic)) EXPECT_EQ(g.cwiseAbs().maxCoeff(), 0.0f);
 }
 
 TEST(SacShards, TwoTrainingsAreBitIdentical) {
