@@ -73,12 +73,7 @@ TEST(PolicyCheckpoint, SacActorRoundTripsWithItsTrainingStateAndDrives) {
 
   // the sac controller (the one LearnedController) drives from it
   auto terrain = std::make_shared<const Terrain>(offroad::testing::flat(80.0));
-  Route route;
-  route.id = "sac_checkpoint";
-  route.start = {0.0, 0.0, 0.0};
-  route.goal = {20.0, 0.0};
-  route.time_limit_s = 3;
-  route.reference_path = {route.start.position(), route.goal};
+  const Route route = offroad::testing::straight_route("sac_checkpoint", 20.0, 3.0);
   ControllerRegistry registry;
   register_learning_controllers(registry);
   const EpisodeRecord record = run_episode(route, terrain, registry.create("sac", {{"checkpoint", file.string()}}), 1);

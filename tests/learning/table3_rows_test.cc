@@ -67,12 +67,7 @@ TEST(Table3Rows, AreBundledRowsWithThePapersNumbersAndCommittedCheckpoints) {
 // it decides every control step without a controller error and gets well on the way to the goal.
 TEST(Table3Rows, EachDrivesFromItsBundledCheckpoint) {
   auto terrain = std::make_shared<const Terrain>(offroad::testing::flat(100.0));
-  Route route;
-  route.id = "table3_flat";
-  route.start = {0.0, 0.0, 0.0};
-  route.goal = {25.0, 0.0};
-  route.time_limit_s = 8;
-  route.reference_path = {route.start.position(), route.goal};
+  const Route route = offroad::testing::straight_route("table3_flat", 25.0, 8.0);
   ControllerRegistry registry;
   learning::register_learning_controllers(registry);
   for (const Table3Row& expected : kRows) {

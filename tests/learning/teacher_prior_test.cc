@@ -42,15 +42,7 @@ std::filesystem::path write_policy(const std::filesystem::path& dir, PolicyRole 
   return file;
 }
 
-Route straight_route(double length) {
-  Route route;
-  route.id = "prior_test";
-  route.start = {0.0, 0.0, 0.3};
-  route.goal = {length * std::cos(0.3), length * std::sin(0.3)};
-  route.time_limit_s = 30;
-  route.reference_path = {route.start.position(), route.goal};
-  return route;
-}
+Route straight_route(double length) { return offroad::testing::straight_route("prior_test", length, 30.0, 0.3); }
 
 // Sets the actor's weights to zero: its mean output is then the base action (or 0 without a base).
 void zero_actor(rl::ActorCritic& network) {

@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <functional>
+#include <string>
 
+#include "offroad/scenario.h"
 #include "offroad/terrain.h"
 
 namespace offroad::testing {
@@ -23,6 +25,18 @@ inline Terrain surface(double size, double cell, const std::function<double(doub
 
 inline Terrain flat(double size = 120.0) {
   return surface(size, 1.0, [](double, double) { return 0.0; });
+}
+
+/// A route from the origin `length` metres straight ahead along heading `yaw`, its reference path
+/// the straight line, with the given time limit.
+inline Route straight_route(const std::string& id, double length, double time_limit_s, double yaw = 0.0) {
+  Route route;
+  route.id = id;
+  route.start = {0.0, 0.0, yaw};
+  route.goal = {length * std::cos(yaw), length * std::sin(yaw)};
+  route.time_limit_s = time_limit_s;
+  route.reference_path = {route.start.position(), route.goal};
+  return route;
 }
 
 inline Obstacle boulder(double x, double y, double radius) {
