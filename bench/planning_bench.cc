@@ -2,6 +2,10 @@
 //
 //   model steps/s:  BM_ModelSteps/threads:{1,2}  (items_per_second = samples x steps with all costs)
 //   one replan:     BM_Replan/<planner>           at the default budget on one core
+//   per episode:    BM_GridBuild/steep:{0,1}      the planning grid of a slopes terrain, too-steep cells
+//                                                 as obstacles or not
+//                   BM_CostToGo                   the sparse planner's cost-to-go field (once per goal)
+//   sparse replan:  BM_Replan_MppiS/cost_to_go:{0,1}  MPPI-s at its default budget, one core
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -11,8 +15,12 @@
 #include "core/random.h"
 #include "core/thread_pool.h"
 #include "planning/cem.h"
+#include "planning/cost_to_go.h"
 #include "planning/mppi.h"
 #include "planning/planning_model.h"
+#include "planning/sparse_planner.h"
+#include "scenario/suite.h"
+#include "terrain/generator.h"
 
 namespace offroad {
 namespace {
@@ -128,6 +136,62 @@ BENCHMARK(BM_Replan_MppiD)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Replan_MppiD_2threads)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Replan_CemD)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Replan_RlMppiD)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// validation-07: a bundled slopes route (256 m map at 1 m, ridges and hills with too-steep flanks)
+const Route& slopes_route() {
+  static const Route route = [] {
+    const Suite suite = load_suite("validation");
+    for (const Route& r : suite.routes)
+      if (r.id == "validation-07") return r;
+    return suite.routes.front();
+  }();
+  return route;
+}
+const Terrain& slopes_terrain() {
+  static const Terrain terrain = generate_terrain(slopes_route().terrain);
+  return terrain;
+}
+
+void BM_GridBuild(benchmark::State& state) {
+  const Terrain& terrain = slopes_terrain();
+  for (auto _ : state) {
+    TerrainGrid grid;
+    grid.build(terrain, 0.5, 8.0, state.range(0) != 0);
+    benchmark::DoNotOptimize(grid.cells());
+  }
+}
+BENCHMARK(BM_GridBuild)->Arg(0)->Arg(1)->ArgName("steep")->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void BM_CostToGo(benchmark::State& state) {
+  TerrainGrid grid;
+  grid.build(slopes_terrain(), 0.5, 8.0, true);
+  for (auto _ : state) {
+    const CostToGo field(grid, slopes_route().goal);
+    benchmark::DoNotOptimize(field.at(0, 0));
+  }
+}
+BENCHMARK(BM_CostToGo)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void BM_Replan_MppiS(benchmark::State& state) {
+  SparsePlanner planner;
+  planner.mutable_parameters().configure({{"cost_to_go", state.range(0) != 0}}, "bench");
+  planner.reset(slopes_terrain(), VehicleInfo{}, 7);
+  const Route& route = slopes_route();
+  PlanRequest request;
+  request.state.x = route.start.x;
+  request.state.y = route.start.y;
+  request.state.yaw = route.start.yaw;
+  request.goal = route.goal;
+  request.guidance = route.reference_path;
+  planner.plan(request);  // the field is built once per goal, at the first plan
+  double time = 0;
+  for (auto _ : state) {
+    request.time = time += 10.0;
+    Plan plan = planner.plan(request);
+    benchmark::DoNotOptimize(plan.controls.data());
+  }
+}
+BENCHMARK(BM_Replan_MppiS)->Arg(0)->Arg(1)->ArgName("cost_to_go")->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace offroad

@@ -10,6 +10,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <set>
 #include <sstream>
 
 #include "core/json_reader.h"
@@ -21,6 +22,7 @@
 #include "harness/stop_request.h"
 #include "harness/budget.h"
 #include "harness/table.h"
+#include "harness/figures.h"
 #include "pipeline/table_training.h"
 #include "harness/video_episode.h"
 #include "offroad/error.h"
@@ -551,24 +553,65 @@ void add_render(CLI::App& app) {
 }
 
 void add_terrain(CLI::App& app) {
-  auto* cmd = app.add_subcommand("terrain", "Write a top-down picture of a route's terrain");
+  auto* cmd = app.add_subcommand("terrain",
+                                 "Write a top-down picture of a route's terrain, or with --runs a map of the driven paths");
   auto suite = std::make_shared<std::string>();
   auto index = std::make_shared<int>(-1);
   auto route_id = std::make_shared<std::string>();
   auto png = std::make_shared<std::string>();
   auto scale = std::make_shared<double>(3.0);
+  auto runs = std::make_shared<std::vector<std::string>>();
+  auto failures = std::make_shared<bool>(false);
   cmd->add_option("--suite", *suite, "suite name or file")->required();
   add_route_options(cmd, *route_id, *index);
   cmd->add_option("--png", *png, "output PNG file")->required();
-  add_real_option(cmd, "--scale", *scale, 0.25, 20.0, "pixels per metre");
+  add_real_option(cmd, "--scale", *scale, 0.25, 20.0, "pixels per metre (without --runs)");
+  cmd->add_option("--runs", *runs,
+                  "run folders (offroad eval --out) whose episodes.jsonl paths to draw over the routes' terrain, one "
+                  "colour each: a panel per route (--route/--index: that one; --failures: the routes some run failed)");
+  cmd->add_flag("--failures", *failures, "with --runs: only the routes where some run's episode failed");
   cmd->callback([=] {
     const Suite s = load_suite(*suite);
-    const Route& route = route_at(s, *route_id, *index);
-    const Terrain terrain = generate_terrain(route.terrain);
-    write_terrain_png(terrain, &route, *png, *scale);
-    std::printf("wrote %s (%s, preset %s, seed %llu, %zu obstacles, route %.0f m)\n", png->c_str(), route.id.c_str(),
-                route.terrain.preset.c_str(), static_cast<unsigned long long>(route.terrain.seed),
-                terrain.obstacles.size(), route.length());
+    if (runs->empty()) {
+      if (*failures) throw InputError("--failures needs --runs");
+      const Route& route = route_at(s, *route_id, *index);
+      const Terrain terrain = generate_terrain(route.terrain);
+      write_terrain_png(terrain, &route, *png, *scale);
+      std::printf("wrote %s (%s, preset %s, seed %llu, %zu obstacles, route %.0f m)\n", png->c_str(), route.id.c_str(),
+                  route.terrain.preset.c_str(), static_cast<unsigned long long>(route.terrain.seed),
+                  terrain.obstacles.size(), route.length());
+      return;
+    }
+    std::vector<std::string> labels;
+    std::vector<std::vector<EpisodeRecord>> records;
+    std::set<std::string> failed;
+    for (const auto& dir : *runs) {
+      const fs::path file = fs::path(dir) / "episodes.jsonl";
+      if (!fs::exists(file)) throw InputError("--runs " + dir + ": no episodes.jsonl there (an offroad eval --out folder)");
+      EpisodeLog log = read_episode_log(file);
+      if (log.records.empty()) throw InputError(file.string() + ": no episodes");
+      for (const auto& r : log.records)
+        if (r.suite != s.name)
+          throw InputError(file.string() + ": episodes of suite \"" + r.suite + "\", not of --suite " + s.name);
+      for (const auto& r : log.records)
+        if (r.outcome != Outcome::success) failed.insert(r.route);
+      labels.push_back(log.records.front().controller + " (" + fs::path(dir).filename().string() + ")");
+      records.push_back(std::move(log.records));
+    }
+    Suite shown = s;
+    if (!route_id->empty() || *index >= 0) {
+      shown.routes = {route_at(s, *route_id, *index)};
+    } else if (*failures) {
+      shown.routes.clear();
+      for (const auto& route : s.routes)
+        if (failed.count(route.id)) shown.routes.push_back(route);
+      if (shown.routes.empty()) {
+        std::printf("no failed episodes in %zu run(s): nothing to draw, %s not written\n", runs->size(), png->c_str());
+        return;
+      }
+    }
+    write_route_maps(shown, labels, records, *png);
+    std::printf("wrote %s (%zu route(s), %zu run(s))\n", png->c_str(), shown.routes.size(), runs->size());
   });
 }
 

@@ -139,8 +139,7 @@ rl::ObservationLayout teacher_layout(const DrivingObservationConfig& c) {
 }
 
 std::shared_ptr<const TerrainGrid> PlanningGridCache::get(const Terrain& terrain, const Parameters& params) {
-  const std::string key = std::to_string(params.get_number("grid_cell")) + "/" +
-                          std::to_string(params.get_number("obstacle_distance_cap"));
+  const std::string key = Planner::grid_key(params);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = grids_.find({&terrain, key});

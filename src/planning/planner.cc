@@ -1,5 +1,7 @@
 #include "planning/planner.h"
 
+#include "planning/cost_to_go.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -32,7 +34,12 @@ Planner::Planner(std::string name, const Defaults& d) : name_(std::move(name)) {
       .number("lookahead", 0.0, 0.0, 100000.0,
               "metres along the guidance to the target point (0: 1.25 x horizon time x target speed)")
       .number("grid_cell", 0.5, 0.05, 20.0, "planning grid spacing, metres")
-      .number("obstacle_distance_cap", 8.0, 0.5, 100.0, "obstacle distances are computed out to this, metres");
+      .number("obstacle_distance_cap", 8.0, 0.5, 100.0, "obstacle distances are computed out to this, metres")
+      .boolean("steep_obstacles", true,
+               "cells too steep for any heading (the route generator's) count as obstacles, as ditch cells do")
+      .boolean("cost_to_go", d.cost_to_go,
+               "score progress by the cheapest drivable way left to the goal (a Dijkstra field over the planning "
+               "grid, cost_to_go.h) instead of the straight distance to the target point; the path term is off");
   ModelConfig::declare(parameters_, d.dt, d.target_speed);
 }
 
@@ -44,8 +51,14 @@ InputError Planner::input_error(const std::string& parameter, const std::string&
 
 std::shared_ptr<const TerrainGrid> Planner::build_grid(const Terrain& terrain, const Parameters& params) {
   auto grid = std::make_shared<TerrainGrid>();
-  grid->build(terrain, params.get_number("grid_cell"), params.get_number("obstacle_distance_cap"));
+  grid->build(terrain, params.get_number("grid_cell"), params.get_number("obstacle_distance_cap"),
+              params.get_boolean("steep_obstacles"));
   return grid;
+}
+
+std::string Planner::grid_key(const Parameters& params) {
+  return std::to_string(params.get_number("grid_cell")) + "/" + std::to_string(params.get_number("obstacle_distance_cap")) +
+         (params.get_boolean("steep_obstacles") ? "/steep" : "");
 }
 
 void Planner::reset(const Terrain& terrain, const VehicleInfo& vehicle, uint64_t seed) {
@@ -71,6 +84,8 @@ void Planner::reset(std::shared_ptr<const TerrainGrid> grid, const VehicleInfo& 
   noise_correlation_ = p.get_number("noise_correlation");
   waypoint_spacing_ = p.get_number("waypoint_spacing");
   lookahead_ = p.get_number("lookahead");
+  use_cost_to_go_ = p.get_boolean("cost_to_go");
+  cost_to_go_.reset();
 
   model_ = std::make_shared<PlanningModel>(ModelConfig::from(p, vehicle), std::move(grid));
   rng_.reseed(derive_seed(seed, {hash_name(name_.c_str())}));
@@ -113,6 +128,12 @@ RolloutTarget Planner::make_target(const PlanRequest& request, const Polyline& g
   const Vec2 d = t.target - t.line_origin;
   const double n = d.norm();
   t.line_direction = n > 1e-6 ? (1.0 / n) * d : Vec2{std::cos(request.state.yaw), std::sin(request.state.yaw)};
+  if (use_cost_to_go_) {
+    // one field per goal: built at the first plan of an episode (a few milliseconds), then reused
+    if (!cost_to_go_ || cost_to_go_->goal() != request.goal)
+      cost_to_go_ = std::make_shared<const CostToGo>(model_->grid(), request.goal);
+    t.cost_to_go = cost_to_go_;
+  }
   return t;
 }
 

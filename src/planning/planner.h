@@ -85,6 +85,8 @@ class Planner {
 
   /// Builds the planning grid of a terrain with these parameters' cell and distance cap.
   static std::shared_ptr<const TerrainGrid> build_grid(const Terrain& terrain, const Parameters& params);
+  /// The grid parameters of `params` as text: two planners with the same key can share one grid.
+  static std::string grid_key(const Parameters& params);
 
  protected:
   /// Declares the parameters common to all planners; algorithms add their own in their constructor.
@@ -97,6 +99,7 @@ class Planner {
     double steer_sigma = 0.35;
     double throttle_sigma = 0.35;
     double waypoint_spacing = 2.5;
+    bool cost_to_go = false;   ///< progress by a cost-to-go field (the sparse planner's default)
   };
   Planner(std::string name, const Defaults& defaults);
 
@@ -149,6 +152,8 @@ class Planner {
   std::vector<RolloutBatch> batches_;   // one per worker
   int threads_ = 1, samples_ = 0, horizon_ = 0, iterations_ = 1;
   double steer_sigma_ = 0, throttle_sigma_ = 0, noise_correlation_ = 0, waypoint_spacing_ = 0, lookahead_ = 0;
+  bool use_cost_to_go_ = false;
+  std::shared_ptr<const CostToGo> cost_to_go_;  // of the last request's goal
   std::vector<float> nominal_steer_, nominal_throttle_;
   bool have_solution_ = false;
   double solution_time_ = 0;

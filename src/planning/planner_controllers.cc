@@ -93,8 +93,7 @@ void PlannerController::reset(const EpisodeContext& context) {
     sparse_->mutable_parameters().configure(extract(parameters(), "sparse_", sparse_->parameters()), name_);
     const Parameters& sp = sparse_->parameters();
     // one grid for both when they sample the map alike
-    if (!grid || sp.get_number("grid_cell") != dense_->parameters().get_number("grid_cell") ||
-        sp.get_number("obstacle_distance_cap") != dense_->parameters().get_number("obstacle_distance_cap"))
+    if (!grid || Planner::grid_key(sp) != Planner::grid_key(dense_->parameters()))
       grid = Planner::build_grid(*context.terrain, sp);
     sparse_->reset(grid, vehicle_, derive_seed(context.seed, {2}));
   }

@@ -1,5 +1,7 @@
 #include "planning/planning_model.h"
 
+#include "planning/cost_to_go.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -22,7 +24,7 @@ constexpr float kGravity = 9.81f;
 // ---------------------------------------------------------------------------------------------------
 // TerrainGrid
 
-void TerrainGrid::build(const Terrain& terrain, double cell, double distance_cap) {
+void TerrainGrid::build(const Terrain& terrain, double cell, double distance_cap, bool steep_obstacles) {
   const Heightmap& hm = terrain.heightmap;
   if (hm.nx < 2 || hm.ny < 2 || hm.z.size() != static_cast<size_t>(hm.nx) * hm.ny)
     throw InputError("planning grid: the terrain's heightmap is empty or inconsistent (" + std::to_string(hm.nx) +
@@ -65,16 +67,30 @@ void TerrainGrid::build(const Terrain& terrain, double cell, double distance_cap
   // ditches are impassable (docs/terrain.md): the distance channel also holds the distance to the
   // nearest ditch cell, as the route generator finds them (TraversabilityMap, default options), so the
   // footprint circles treat a ditch like an obstacle instead of only paying the weak vertical and
-  // slope terms that a slow rollout into it hardly sees
+  // slope terms that a slow rollout into it hardly sees. With steep_obstacles the cells too steep for
+  // any heading (the route generator's A* never enters them either) count alike: the slope term
+  // alone (a squared excess grade) is cheaper than a detour to a planner heading for a goal beyond a
+  // hill, and on such ground the vehicle stalls or rolls (docs/planners.md, "Failures on slopes")
   const TraversabilityMap traversability(terrain, TraversabilityOptions{});
+  auto source = [&](int jx, int jy) {
+    return traversability.is_ditch(jx, jy) || (steep_obstacles && traversability.is_too_steep(jx, jy));
+  };
+  // Exact, without visiting every node near every source sample: a node farther than half a sample
+  // spacing (along x or y) from a source sample whose four neighbours are sources too is nearer to
+  // that neighbour, so such interior samples only reach the nodes within half a spacing, and only
+  // the region's boundary samples reach out to the cap (a hillside of steep cells is mostly interior)
   const int reach_nodes = static_cast<int>(std::ceil(distance_cap / cell));
+  const int interior_reach = static_cast<int>(std::ceil(0.5 * hm.cell / cell)) + 1;  // +1: grids not aligned
   for (int jy = 0; jy < hm.ny; ++jy)
     for (int jx = 0; jx < hm.nx; ++jx) {
-      if (!traversability.is_ditch(jx, jy)) continue;
+      if (!source(jx, jy)) continue;
+      const bool interior = jx > 0 && jy > 0 && jx + 1 < hm.nx && jy + 1 < hm.ny && source(jx - 1, jy) &&
+                            source(jx + 1, jy) && source(jx, jy - 1) && source(jx, jy + 1);
+      const int reach = interior ? interior_reach : reach_nodes;
       const Vec2 p = traversability.position(jx, jy);
       const int cx = static_cast<int>(std::lround((p.x - x0_) / cell)), cy = static_cast<int>(std::lround((p.y - y0_) / cell));
-      for (int iy = std::max(0, cy - reach_nodes); iy <= std::min(ny_ - 1, cy + reach_nodes); ++iy)
-        for (int ix = std::max(0, cx - reach_nodes); ix <= std::min(nx_ - 1, cx + reach_nodes); ++ix) {
+      for (int iy = std::max(0, cy - reach); iy <= std::min(ny_ - 1, cy + reach); ++iy)
+        for (int ix = std::max(0, cx - reach); ix <= std::min(nx_ - 1, cx + reach); ++ix) {
           float& d = distances[static_cast<size_t>(iy) * nx_ + ix];
           d = std::min(d, static_cast<float>(std::hypot(x0_ + ix * cell - p.x, y0_ + iy * cell - p.y)));
         }
@@ -241,6 +257,7 @@ void RolloutBatch::start(const PlanningModel& model, const ModelState& s0, const
   ldx_ = static_cast<float>(target.line_direction.x);
   ldy_ = static_cast<float>(target.line_direction.y);
   vt_ = static_cast<float>(target.target_speed);
+  cost_to_go_ = target.cost_to_go.get();
   max_grade_ = static_cast<float>(std::tan(c.max_grade_deg * M_PI / 180.0));
   roll_limit_ = static_cast<float>(c.rollover_limit_ratio);
   radius_ = static_cast<float>(c.body_half_width + c.obstacle_margin);
@@ -248,7 +265,7 @@ void RolloutBatch::start(const PlanningModel& model, const ModelState& s0, const
   inv_inflation_ = static_cast<float>(1.0 / c.obstacle_inflation);
 
   for (Eigen::ArrayXf* a : {&x_, &y_, &c_, &s_, &v_, &st_, &grade_, &prev_steer_, &prev_throttle_, &cost_, &gx_, &gy_,
-                            &d_centre_, &d_front_, &d_rear_, &kappa_, &fx_centre_, &fy_centre_, &fx_front_,
+                            &d_centre_, &d_front_, &d_rear_, &kappa_, &to_go_, &fx_centre_, &fy_centre_, &fx_front_,
                             &fy_front_, &fx_rear_, &fy_rear_})
     if (a->size() != count) a->resize(count);
   for (Eigen::ArrayXi* a : {&cell_centre_, &cell_front_, &cell_rear_})
@@ -384,7 +401,7 @@ void RolloutBatch::step_costs(const float* steer_p, const float* throttle_p) {
   const int n = count_;
   const CostWeights& w = model_->config().weights;
   const TerrainGrid& g = model_->grid();
-  const float dt = dt_, inv_dt = 1.0f / dt_, inv_tip = 1.0f / tip_, tx = tx_, ty = ty_, lx = lx_, ly = ly_, ldx = ldx_,
+  const float dt = dt_, inv_dt = 1.0f / dt_, inv_tip = 1.0f / tip_, lx = lx_, ly = ly_, ldx = ldx_,
               ldy = ldy_, vt = vt_, roll_limit = roll_limit_, max_grade = max_grade_, radius = radius_,
               inv_inflation = inv_inflation_;
   const float x_lo = g.x0(), x_hi = g.x_max(), y_lo = g.y0(), y_hi = g.y_max();
@@ -394,6 +411,9 @@ void RolloutBatch::step_costs(const float* steer_p, const float* throttle_p) {
               w_slope = static_cast<float>(w.slope), w_obstacle = static_cast<float>(w.obstacle),
               w_collision = static_cast<float>(w.collision), w_effort = static_cast<float>(w.effort),
               w_smooth = static_cast<float>(w.smoothness);
+  const float w_path_line = cost_to_go_ ? 0.0f : w_path;
+  distances_to_go();
+  const float* __restrict to_go = to_go_.data();
   const float* __restrict u_s = steer_p;
   const float* __restrict u_t = throttle_p;
   const float* __restrict x = x_.data();
@@ -420,9 +440,10 @@ OFFROAD_SIMD
       if constexpr (kRecord) terms[static_cast<size_t>(k) * kTerms + term] += weight * value;
     };
     const float xk = x[k], yk = y[k], ck = c[k], sk = s[k], vk = v[k];
-    // progress: distance to the target point; path: lateral offset from the guidance line
-    add(kProgress, w_progress, std::sqrt((xk - tx) * (xk - tx) + (yk - ty) * (yk - ty)) * dt);
-    add(kPath, w_path, std::abs(ldx * (yk - ly) - ldy * (xk - lx)) * dt);
+    // progress: distance to the target point (or the way left, with a cost-to-go field); path: lateral
+    // offset from the guidance line
+    add(kProgress, w_progress, to_go[k] * dt);
+    add(kPath, w_path_line, std::abs(ldx * (yk - ly) - ldy * (xk - lx)) * dt);
     add(kSpeed, w_speed, (vk - vt) * (vk - vt) * dt);
     // rollover (Han et al. 2024): lateral acceleration v^2 kappa plus gravity along the side slope,
     // against the tip limit; the left-up side slope and a left turn both load the right wheels
@@ -458,17 +479,28 @@ OFFROAD_SIMD
   }
 }
 
-void RolloutBatch::finish() {
-  const float wt = static_cast<float>(model_->config().weights.terminal);
+void RolloutBatch::distances_to_go() {
   const float tx = tx_, ty = ty_;
   const float* __restrict x = x_.data();
   const float* __restrict y = y_.data();
+  float* __restrict out = to_go_.data();
+  if (cost_to_go_) {
+    for (int k = 0; k < count_; ++k) out[k] = cost_to_go_->at(x[k], y[k]);
+    return;
+  }
+OFFROAD_SIMD
+  for (int k = 0; k < count_; ++k) out[k] = std::sqrt((x[k] - tx) * (x[k] - tx) + (y[k] - ty) * (y[k] - ty));
+}
+
+void RolloutBatch::finish() {
+  const float wt = static_cast<float>(model_->config().weights.terminal);
+  distances_to_go();
+  const float* __restrict to_go = to_go_.data();
   float* __restrict cost = cost_.data();
 OFFROAD_SIMD
-  for (int k = 0; k < count_; ++k) cost[k] += wt * std::sqrt((x[k] - tx) * (x[k] - tx) + (y[k] - ty) * (y[k] - ty));
+  for (int k = 0; k < count_; ++k) cost[k] += wt * to_go[k];
   if (record_)
-    for (int k = 0; k < count_; ++k)
-      terms_(kTerminal, k) += wt * std::sqrt((x[k] - tx) * (x[k] - tx) + (y[k] - ty) * (y[k] - ty));
+    for (int k = 0; k < count_; ++k) terms_(kTerminal, k) += wt * to_go[k];
 }
 
 ModelState RolloutBatch::state(int k) const {

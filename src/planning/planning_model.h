@@ -21,6 +21,8 @@
 
 namespace offroad {
 
+class CostToGo;
+
 /// The terrain as the planners see it: nodes every `cell` metres over the heightmap's extent, each
 /// holding the height, its gradient (central differences, so it is continuous across cells) and the
 /// footprint distance to the nearest obstacle or ditch cell (ditches are impassable: the cells the
@@ -42,8 +44,10 @@ class TerrainGrid {
   };
   enum Channel { kHeight = 0, kGradX = 1, kGradY = 2, kDistance = 3 };
 
-  /// Samples `terrain`. Throws InputError for an empty heightmap or a non-positive cell.
-  void build(const Terrain& terrain, double cell, double distance_cap);
+  /// Samples `terrain`. The distance channel holds the footprint distance to the nearest obstacle or
+  /// ditch cell and, with `steep_obstacles`, too-steep cell (TraversabilityMap's, default options).
+  /// Throws InputError for an empty heightmap or a non-positive cell.
+  void build(const Terrain& terrain, double cell, double distance_cap, bool steep_obstacles = false);
 
   /// Bilinear lookup; points outside the grid read its edge.
   Sample at(double x, double y) const;
@@ -129,6 +133,10 @@ struct RolloutTarget {
   Vec2 line_origin;
   Vec2 line_direction{1, 0};   ///< unit vector
   double target_speed = 6.0;
+  /// If set, the progress and terminal terms read this field (the cost of the way left to its goal)
+  /// instead of the distance to `target`, and the path term is off (its line would pull towards the
+  /// straight way the field routes around).
+  std::shared_ptr<const CostToGo> cost_to_go;
 };
 
 /// The per-term breakdown of a rollout's cost (same units as the total).
@@ -168,6 +176,8 @@ class RolloutBatch {
   void look_up_terrain();
   template <bool kRecord>
   void step_costs(const float* steer, const float* throttle);
+  // to_go_[k]: sample k's distance to the target, or the cost-to-go field's value at it
+  void distances_to_go();
   const PlanningModel* model_ = nullptr;
   int count_ = 0;
   bool record_ = false;
@@ -175,10 +185,11 @@ class RolloutBatch {
   float dt_ = 0, alat_ = 0, inv_taper_ = 0, steer_step_ = 0, max_steer_ = 0, inv_wheelbase_ = 0, amax_ = 0, dmax_ = 0, vmax_ = 0, tip_ = 0;
   float tx_ = 0, ty_ = 0, lx_ = 0, ly_ = 0, ldx_ = 1, ldy_ = 0, vt_ = 0, max_grade_ = 0, roll_limit_ = 0;
   float radius_ = 0, circle_offset_ = 0, inv_inflation_ = 0;
+  const CostToGo* cost_to_go_ = nullptr;  // RolloutTarget::cost_to_go, kept alive by the caller's target
   // state
   Eigen::ArrayXf x_, y_, c_, s_, v_, st_, grade_, prev_steer_, prev_throttle_, cost_;
   // terrain under the samples, the commanded curvature, and the lookups' cells and fractions
-  Eigen::ArrayXf gx_, gy_, d_centre_, d_front_, d_rear_, kappa_;
+  Eigen::ArrayXf gx_, gy_, d_centre_, d_front_, d_rear_, kappa_, to_go_;
   Eigen::ArrayXf fx_centre_, fy_centre_, fx_front_, fy_front_, fx_rear_, fy_rear_;
   Eigen::ArrayXi cell_centre_, cell_front_, cell_rear_;
   // recorded terms: rows = terms in CostBreakdown order

@@ -12,6 +12,7 @@ Planner::Defaults SparsePlanner::sparse_defaults() {
   d.steer_sigma = 0.3;
   d.throttle_sigma = 0.3;
   d.waypoint_spacing = 40.0;
+  d.cost_to_go = true;
   return d;
 }
 

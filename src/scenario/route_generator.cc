@@ -110,10 +110,8 @@ std::vector<Vec2> RoutePlanner::grid_path(Vec2 start, Vec2 goal) const {
   // cost per metre: 1 plus penalties for using the slope budget and for passing close to obstacles,
   // so the path keeps a margin where it can instead of grazing every limit
   auto penalty = [&](int ix, int iy, Vec2 d) {
-    const Vec2 g = strict_.gradient(ix, iy);
-    const double along = g.dot(d) / tan_grade, across = g.cross(d) / tan_side;
-    const double near = std::max(0.0, 1.0 - (strict_.obstacle_distance(ix, iy) - o.obstacle_clearance_m) / 4.0);
-    return 2.0 * (along * along + across * across) + 3.0 * near * near;
+    return traversal_penalty(strict_.gradient(ix, iy), d, strict_.obstacle_distance(ix, iy), tan_grade, tan_side,
+                             o.obstacle_clearance_m);
   };
 
   const size_t n = static_cast<size_t>(nx) * ny;

@@ -4,6 +4,7 @@
 // routes and the PNG overlay, so "feasible" means the same thing everywhere.
 #pragma once
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,9 @@ class TraversabilityMap {
   Vec2 gradient_at(Vec2 p) const;
   /// Whether the sample itself is a ditch cell (before the clearance is added).
   bool is_ditch(int ix, int iy) const { return ditch_[index(ix, iy)] != 0; }
+  /// Whether the sample is too steep for every heading (its gradient beyond both the grade and the
+  /// side-slope limit at once; the "too steep" of the terrain map).
+  bool is_too_steep(int ix, int iy) const { return gradient_[index(ix, iy)].norm() > tan_any_; }
   /// Ditch-ness interpolated between samples: > 0.5 counts as in a ditch.
   double ditch_at(Vec2 p, bool with_clearance) const;
   /// Footprint distance from a sample to the nearest obstacle (capped at a few metres).
@@ -66,6 +70,18 @@ class TraversabilityMap {
   std::vector<unsigned char> ditch_, ditch_inflated_;
   std::vector<float> obstacle_distance_;
 };
+
+/// The route generator's A* step penalty at a point with surface gradient `g` and footprint obstacle
+/// distance `clearance_m`, for travel along unit direction `d`: the share of the grade and side-slope
+/// budget used, squared (x 2), plus the proximity to obstacles within 4 m beyond `min_clearance_m`,
+/// squared (x 3). A step of length L costs L x (1 + the mean penalty of its two ends). The planners'
+/// cost-to-go field (planning/cost_to_go.h) charges the same.
+inline double traversal_penalty(Vec2 g, Vec2 d, double clearance_m, double tan_grade, double tan_side,
+                                double min_clearance_m) {
+  const double along = g.dot(d) / tan_grade, across = g.cross(d) / tan_side;
+  const double near = std::max(0.0, 1.0 - (clearance_m - min_clearance_m) / 4.0);
+  return 2.0 * (along * along + across * across) + 3.0 * near * near;
+}
 
 /// Whether a path (polyline) is drivable: every point 0.25 cell apart along it is inside the edge
 /// margin, clear of obstacles and ditches, and within the grade / side-slope limits for the

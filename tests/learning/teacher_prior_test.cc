@@ -93,7 +93,7 @@ TEST(TeacherPrior, ObservationOfAModelStateMatchesTheWorldsOnASlope) {
   auto grid = std::make_shared<TerrainGrid>();
   grid->build(*terrain, 0.5, 8.0);
   const PlanningModel model(model_config, grid);
-  prior.begin(request, RolloutTarget{route.goal, route.start.position(), {1, 0}, 6.0}, model);
+  prior.begin(request, RolloutTarget{route.goal, route.start.position(), {1, 0}, 6.0, nullptr}, model);
   const Observation synthetic = prior.observation_for(request.state);
 
   std::printf("[teacher prior] world roll %.4f pitch %.4f z %.3f | model state roll %.4f pitch %.4f z %.3f\n",

@@ -40,7 +40,7 @@ Mismatch compare(const Terrain& terrain_value, const std::vector<Action>& contro
   start.x = route.start.x;
   start.y = route.start.y;
   start.yaw = route.start.yaw;
-  const Rollout rollout = model.simulate(start, RolloutTarget{route.goal, route.start.position(), {1, 0}, 6.0}, controls);
+  const Rollout rollout = model.simulate(start, RolloutTarget{route.goal, route.start.position(), {1, 0}, 6.0, nullptr}, controls);
 
   Mismatch worst;
   for (size_t k = 0; k < controls.size(); ++k) {

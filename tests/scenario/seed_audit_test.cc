@@ -29,7 +29,7 @@ std::string described(const std::vector<SharedSeed>& shared) {
 
 TEST(HeldOut, TheHeldOutSuitesShareNoSeedWithEachOther) {
   const std::vector<SeedSource> sources = held_out_sources();
-  ASSERT_GE(sources.size(), 7u);  // slopes, obstacles, hybrid, the three -test suites, validation
+  ASSERT_GE(sources.size(), 8u);  // slopes, obstacles, hybrid, the three -test suites, the two validation suites
   EXPECT_EQ(described(shared_seeds(sources)), "");
 }
 

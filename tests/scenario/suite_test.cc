@@ -29,7 +29,7 @@ std::string error_of(const std::function<void()>& f) {
 
 TEST(Suites, CommittedSuitesHaveThePapersSplitAndTheLargeTestSuites) {
   EXPECT_EQ(suite_names(), (std::vector<std::string>{"hybrid", "hybrid-test", "obstacles", "obstacles-test", "slopes",
-                                                     "slopes-test", "train", "validation"}));
+                                                     "slopes-test", "train", "validation", "validation-large"}));
   // the paper view, and the held-out test suites that give the table's headline cells
   const std::map<std::string, std::pair<std::string, size_t>> sizes = {
       {"slopes", {"slopes", 8}},          {"obstacles", {"obstacles", 8}},          {"hybrid", {"hybrid", 15}},
@@ -41,14 +41,17 @@ TEST(Suites, CommittedSuitesHaveThePapersSplitAndTheLargeTestSuites) {
     for (const auto& r : s.routes) EXPECT_EQ(r.category, expected.first);
   }
   EXPECT_GE(load_suite("train").routes.size(), 50u);
-  // validation: 20 routes of each category, in turn, each route keeping its own category
-  const Suite validation = load_suite("validation");
-  EXPECT_EQ(validation.category, "validation");
-  ASSERT_EQ(validation.routes.size(), 60u);
-  const std::vector<std::string> order = {"slopes", "obstacles", "hybrid"};
-  for (size_t i = 0; i < validation.routes.size(); ++i) {
-    EXPECT_EQ(validation.routes[i].category, order[i % 3]) << validation.routes[i].id;
-    EXPECT_EQ(validation.routes[i].terrain.preset, order[i % 3]) << validation.routes[i].id;
+  // validation: 20 routes of each category (validation-large: 50), in turn, each route keeping its own
+  // category
+  for (const auto& [name, size] : {std::pair<std::string, size_t>{"validation", 60}, {"validation-large", 150}}) {
+    const Suite validation = load_suite(name);
+    EXPECT_EQ(validation.category, "validation");
+    ASSERT_EQ(validation.routes.size(), size);
+    const std::vector<std::string> order = {"slopes", "obstacles", "hybrid"};
+    for (size_t i = 0; i < validation.routes.size(); ++i) {
+      EXPECT_EQ(validation.routes[i].category, order[i % 3]) << validation.routes[i].id;
+      EXPECT_EQ(validation.routes[i].terrain.preset, order[i % 3]) << validation.routes[i].id;
+    }
   }
 }
 
