@@ -223,6 +223,11 @@ void DrivingObserver::reset(const EpisodeContext& context) {
   frames_.clear();
 }
 
+void DrivingObserver::restart_dense_plan() {
+  have_dense_ = false;
+  if (dense_planner_) dense_planner_->forget_solution();
+}
+
 void DrivingObserver::update_dense(const Observation& observation) {
   const Vec2 p = observation.state.pose.position();
   reference_progress_ = reference_.project(p, reference_progress_ - 5.0, reference_progress_ + 30.0);

@@ -166,6 +166,10 @@ class DrivingObserver {
   };
   Assembled assemble(const Observation& observation);
 
+  /// Forgets MPPI-d's plan and warm start, so the next assemble() replans from scratch (after the
+  /// teacher controller's stuck recovery moved the vehicle).
+  void restart_dense_plan();
+
   /// The current guidance (world frame), for plan views and tests.
   const std::vector<Vec2>& dense_guidance() const { return dense_path_; }
   const std::vector<Vec2>& sparse_waypoints() const { return sparse_waypoints_; }

@@ -18,6 +18,9 @@ LearnedController::LearnedController(std::string method, PolicyRole role) : meth
                 "the teacher's dense waypoints: MPPI-d's (the paper's) or the route's reference path (as trained)")
         // MPPI-d at test time plans with the dense planners' default budget
         .integer("dense_budget", kDenseBudget, 1000, 1LL << 32, "MPPI-d model steps per plan");
+    // the planner controllers' stuck recovery (control/stuck_recovery.h): the policy never learnt to
+    // reverse out of a ditch wall or off an obstacle, and MPPI-d beside it never reverses
+    StuckRecovery::declare(mutable_parameters());
   }
 }
 
@@ -43,10 +46,19 @@ void LearnedController::reset(const EpisodeContext& context) {
   }
   observer_ = std::make_unique<DrivingObserver>(inputs, role_ == PolicyRole::teacher, role_ == PolicyRole::student);
   observer_->reset(context);
+  if (role_ == PolicyRole::teacher) {
+    recovery_.configure(parameters());
+    recovery_.reset();
+  }
 }
 
 Action LearnedController::decide(const Observation& observation) {
   OFFROAD_CHECK(observer_ && policy_, "act() before reset()");
+  if (role_ == PolicyRole::teacher) {
+    if (const std::optional<Action> reverse = recovery_.step(observation.state)) return *reverse;
+    // backed out: the plan describes the pose the vehicle left
+    if (recovery_.ended()) observer_->restart_dense_plan();
+  }
   DrivingObserver::Assembled assembled = observer_->assemble(observation);
   rl::EnvObservation obs;
   if (role_ == PolicyRole::teacher) {

@@ -21,6 +21,7 @@
 #include <optional>
 #include <string>
 
+#include "control/stuck_recovery.h"
 #include "learning/driving_observation.h"
 #include "learning/policy_checkpoint.h"
 #include "offroad/controller.h"
@@ -50,6 +51,7 @@ class LearnedController : public Controller {
   std::optional<DrivingPolicy> policy_;
   std::string loaded_path_;
   std::unique_ptr<DrivingObserver> observer_;
+  StuckRecovery recovery_;  ///< the teacher's (it plans with MPPI-d as the planner controllers do)
 };
 
 /// Adds one LearnedController per training method to `registry`, and the teacher as RL+MPPI's prior.

@@ -23,8 +23,11 @@ HeightPatch sample_height_patch(const Terrain& terrain, const Pose2& frame, doub
     for (int j = 0; j < n; ++j) {
       const Vec2 w = frame.to_world({i * resolution - half, j * resolution - half});
       double h = hm.height(w.x, w.y);
+      // an obstacle counts where its footprint comes within half a sample spacing: a 0.12 m fence
+      // between samples 1 m apart would otherwise show in only about one sample in eight along it,
+      // and the teacher drove into fences it could not see (results/expert/README.md)
       for (const Obstacle* o : near)
-        if (o->footprint_distance(w.x, w.y) <= 0) h = std::max(h, o->top());
+        if (o->footprint_distance(w.x, w.y) <= 0.5 * resolution) h = std::max(h, o->top());
       patch.heights[static_cast<size_t>(i) * n + j] = static_cast<float>(h - reference_z);
     }
   }

@@ -1,5 +1,6 @@
 // The privileged height patch around a pose: exact terrain heights, obstacles counting as tall
-// terrain. One function, used by World::observe (the teacher's observation) and by the teacher's
+// terrain at every sample their footprint comes within half a sample spacing of (so thin fences
+// and walls show as unbroken lines). One function, used by World::observe (the teacher's observation) and by the teacher's
 // rollout prior inside RL+MPPI (the same patch for a model state), so the two cannot differ.
 #pragma once
 
