@@ -590,11 +590,11 @@ void add_terrain(CLI::App& app) {
       if (!fs::exists(file)) throw InputError("--runs " + dir + ": no episodes.jsonl there (an offroad eval --out folder)");
       EpisodeLog log = read_episode_log(file);
       if (log.records.empty()) throw InputError(file.string() + ": no episodes");
-      for (const auto& r : log.records)
+      for (const auto& r : log.records) {
         if (r.suite != s.name)
           throw InputError(file.string() + ": episodes of suite \"" + r.suite + "\", not of --suite " + s.name);
-      for (const auto& r : log.records)
         if (r.outcome != Outcome::success) failed.insert(r.route);
+      }
       labels.push_back(log.records.front().controller + " (" + fs::path(dir).filename().string() + ")");
       records.push_back(std::move(log.records));
     }

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <limits>
 #include <queue>
-#include <string>
 #include <utility>
 
 #include "offroad/error.h"
@@ -40,9 +39,7 @@ CostToGo::CostToGo(const TerrainGrid& grid, Vec2 goal, const CostToGoOptions& o)
   const double tan_any = std::hypot(tan_grade, tan_side);
   std::vector<unsigned char> open(n);
   for (size_t k = 0; k < n; ++k) open[k] = clearance[k] >= o.obstacle_clearance_m && gradient[k].norm() <= tan_any;
-  auto heading_ok = [&](size_t k, Vec2 d) {
-    return std::abs(gradient[k].dot(d)) <= tan_grade && std::abs(gradient[k].cross(d)) <= tan_side;
-  };
+  auto heading_ok = [&](size_t k, Vec2 d) { return heading_within(gradient[k], d, tan_grade, tan_side); };
   auto penalty = [&](size_t k, Vec2 d) {
     return traversal_penalty(gradient[k], d, clearance[k], tan_grade, tan_side, o.obstacle_clearance_m);
   };
@@ -57,14 +54,13 @@ CostToGo::CostToGo(const TerrainGrid& grid, Vec2 goal, const CostToGoOptions& o)
   // the goal node's value is its distance from the goal itself, so the field is continuous there
   cost[g] = std::hypot(x0_ + gx * spacing_ - goal.x, y0_ + gy * spacing_ - goal.y);
   queue.push({cost[g], g});
-  static constexpr int kMoves[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
   while (!queue.empty()) {
     const int k = queue.top().second;
     queue.pop();
     if (closed[k]) continue;
     closed[k] = 1;
     const int ix = k % nx_, iy = k / nx_;
-    for (const auto& m : kMoves) {
+    for (const auto& m : kGridMoves) {
       const int jx = ix + m[0], jy = iy + m[1];
       if (jx < 0 || jx >= nx_ || jy < 0 || jy >= ny_) continue;
       const int j = jy * nx_ + jx;

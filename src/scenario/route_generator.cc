@@ -125,7 +125,6 @@ std::vector<Vec2> RoutePlanner::grid_path(Vec2 start, Vec2 goal) const {
   auto heuristic = [&, gx = gx, gy = gy](int ix, int iy) { return std::hypot(ix - gx, iy - gy) * h.cell; };
   cost[s] = 0;
   queue.push({heuristic(sx, sy), s});
-  static constexpr int kMoves[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
   while (!queue.empty()) {
     const int k = queue.top().second;
     queue.pop();
@@ -133,7 +132,7 @@ std::vector<Vec2> RoutePlanner::grid_path(Vec2 start, Vec2 goal) const {
     closed[k] = 1;
     if (k == g) break;
     const int ix = k % nx, iy = k / nx;
-    for (const auto& m : kMoves) {
+    for (const auto& m : kGridMoves) {
       const int jx = ix + m[0], jy = iy + m[1];
       if (jx < 0 || jx >= nx || jy < 0 || jy >= ny) continue;
       const int j = static_cast<int>(strict_.index(jx, jy));

@@ -118,7 +118,7 @@ bool TraversabilityMap::passable(int ix, int iy, double extra_clearance_m) const
 }
 
 bool TraversabilityMap::heading_ok(Vec2 g, Vec2 d) const {
-  return std::abs(g.dot(d)) <= tan_grade_ && std::abs(g.cross(d)) <= tan_side_;
+  return heading_within(g, d, tan_grade_, tan_side_);
 }
 
 int TraversabilityMap::ditch_cell_count() const {

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -70,6 +71,16 @@ class TraversabilityMap {
   std::vector<unsigned char> ditch_, ditch_inflated_;
   std::vector<float> obstacle_distance_;
 };
+
+/// The route generator's heading rule: travel along unit direction `d` over surface gradient `g` keeps
+/// the grade within `tan_grade` and the side slope within `tan_side` (tangents of the limits).
+inline bool heading_within(Vec2 g, Vec2 d, double tan_grade, double tan_side) {
+  return std::abs(g.dot(d)) <= tan_grade && std::abs(g.cross(d)) <= tan_side;
+}
+
+/// The eight moves between grid samples of the route generator's A*, in its order (the planners'
+/// cost-to-go field uses the same).
+inline constexpr int kGridMoves[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
 
 /// The route generator's A* step penalty at a point with surface gradient `g` and footprint obstacle
 /// distance `clearance_m`, for travel along unit direction `d`: the share of the grade and side-slope
