@@ -23,6 +23,7 @@
 #include "harness/budget.h"
 #include "harness/table.h"
 #include "harness/figures.h"
+#include "pipeline/scaling.h"
 #include "pipeline/table_training.h"
 #include "harness/video_episode.h"
 #include "offroad/error.h"
@@ -91,6 +92,15 @@ void report_controller_faults(const std::vector<EpisodeRecord>& records) {
   std::fprintf(stderr, "offroad: %d of %zu episodes ended in a fault (%s); first: %s seed %llu: %s\n", total,
                records.size(), kinds.c_str(), first->route.c_str(), static_cast<unsigned long long>(first->seed),
                first->detail.c_str());
+}
+
+/// "a,b,,c" -> {"a", "b", "c"}
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> parts;
+  std::stringstream in(text);
+  for (std::string part; std::getline(in, part, ',');)
+    if (!part.empty()) parts.push_back(part);
+  return parts;
 }
 
 /// --resume DIR continues the run in DIR; --out, if given too, must name the same folder.
@@ -406,6 +416,20 @@ void add_table(CLI::App& app) {
   });
 }
 
+/// A study over generated rows (budget, scaling): its files' prefix from --out, or --resume P
+/// (with --out naming the same prefix, if given), run until done or Ctrl-C, then reported.
+template <class Config, class Run>
+void run_generated_study(Config& cfg, const std::string& out, bool out_given, const std::string& resume, const Run& run) {
+  cfg.out = out;
+  if (!resume.empty()) {
+    cfg.out = resume_folder(resume, out_given ? out : "");
+    cfg.resume = true;
+  }
+  install_interrupt_handlers();
+  cfg.stop = &process_stop_request();
+  report_table_like(run(cfg, default_registry()), cfg.out);
+}
+
 void add_budget(CLI::App& app) {
   auto* cmd = app.add_subcommand("budget", "Success against compute: the dense planners at fractions of their budget "
                                            "and the learned students on one suite (docs/metrics.md)");
@@ -430,26 +454,57 @@ void add_budget(CLI::App& app) {
   add_decision_limit_option(cmd, cfg->decision_time_limit_s);
   auto* out_option = cmd->get_option("--out");
   cmd->callback([=] {
-    auto split = [](const std::string& text) {
-      std::vector<std::string> parts;
-      std::stringstream in(text);
-      for (std::string part; std::getline(in, part, ',');)
-        if (!part.empty()) parts.push_back(part);
-      return parts;
-    };
-    cfg->planners = split(*planners);
-    cfg->students = split(*students);
+    cfg->planners = split_list(*planners);
+    cfg->students = split_list(*students);
     cfg->log2_fractions.clear();
-    for (const auto& f : split(*fractions))
+    for (const auto& f : split_list(*fractions))
       cfg->log2_fractions.push_back(static_cast<int>(parse_integer("--fractions", f, -20, 0)));
-    cfg->out = *out;
-    if (!resume->empty()) {
-      cfg->out = resume_folder(*resume, out_option->count() ? *out : "");
-      cfg->resume = true;
+    run_generated_study(*cfg, *out, out_option->count() > 0, *resume, run_budget);
+  });
+}
+
+void add_scaling(CLI::App& app) {
+  auto* cmd = app.add_subcommand("scaling", "Success against training length: every kept checkpoint of training runs on "
+                                            "the validation and test suites, the checkpoint chosen on validation "
+                                            "(docs/learning.md)");
+  auto cfg = std::make_shared<ScalingConfig>();
+  auto out = std::make_shared<std::string>(cfg->out.string());
+  auto resume = std::make_shared<std::string>();
+  auto runs = std::make_shared<std::vector<std::string>>();
+  auto suites = std::make_shared<std::string>("slopes-test,obstacles-test,hybrid-test");
+  auto references = std::make_shared<std::string>("teacher");
+  cmd->add_option("--runs", *runs,
+                  "ROW=DIR: a training run folder and the row of baselines/rows.json it trains, e.g. "
+                  "tadpo=results/training/tadpo-seed0 (repeatable; the seed is read from the checkpoints)")
+      ->required();
+  cmd->add_option("--validation", cfg->validation_suite, "the suite checkpoints are chosen on (never a test suite)")
+      ->capture_default_str();
+  cmd->add_option("--suites", *suites, "the test suites the curves are drawn for")->capture_default_str();
+  cmd->add_option("--references", *references, "rows of baselines/rows.json drawn as lines (empty: none)")
+      ->capture_default_str();
+  add_real_option(cmd, "--plateau-gain", cfg->plateau_gain, 0.0, 1.0,
+                  "a run has plateaued when its last third of steps gains at most this validation success")
+      ->capture_default_str();
+  cmd->add_option("--out", *out,
+                  "files prefix: <out>.md, <out>.csv, <out>.png, <out>-hours.png; the evaluations go to <out>-runs/")
+      ->capture_default_str();
+  cmd->add_option("--resume", *resume, "continue the interrupted scaling run of prefix P (--out may be left out)");
+  cmd->add_flag("--overwrite", cfg->overwrite, "replace the evaluations in <out>-runs/ (without it, they are refused)");
+  add_integer_option(cmd, "--routes", cfg->routes, 1, 100000, "only the first N routes of each suite (default: all)");
+  add_integer_option(cmd, "--jobs", cfg->jobs, 1, 4096, "episodes in parallel");
+  add_decision_limit_option(cmd, cfg->decision_time_limit_s);
+  auto* out_option = cmd->get_option("--out");
+  cmd->callback([=] {
+    cfg->runs.clear();
+    for (const std::string& item : *runs) {
+      const size_t eq = item.find('=');
+      if (eq == std::string::npos || eq == 0 || eq + 1 == item.size())
+        throw InputError("--runs " + item + ": expected ROW=DIR, e.g. tadpo=results/training/tadpo-seed0");
+      cfg->runs.push_back({item.substr(0, eq), item.substr(eq + 1)});
     }
-    install_interrupt_handlers();
-    cfg->stop = &process_stop_request();
-    report_table_like(run_budget(*cfg, default_registry()), cfg->out);
+    cfg->test_suites = split_list(*suites);
+    cfg->references = split_list(*references);
+    run_generated_study(*cfg, *out, out_option->count() > 0, *resume, run_scaling);
   });
 }
 
@@ -673,6 +728,7 @@ void add_commands(CLI::App& app) {
   add_table(app);
   add_merge(app);
   add_budget(app);
+  add_scaling(app);
   add_render(app);
   add_terrain(app);
   add_scenarios(app);

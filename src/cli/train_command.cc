@@ -50,6 +50,10 @@ void add_train_command(CLI::App& app) {
   add_integer_option<int>(cmd, "--checkpoint-every", options->checkpoint_every, 1, 1'000'000,
                           "iterations between checkpoints and resume states (unset: the profile's, or the resumed "
                           "run's)");
+  add_integer_option<long long>(cmd, "--keep-every", options->keep_every, 0, 1'000'000'000'000LL,
+                                "keep a copy of the checkpoint, DIR/checkpoints/policy-<steps>.ckpt, at the first "
+                                "iteration past each multiple of N env steps (0: none; unset: 250000, or the resumed "
+                                "run's)");
   cmd->add_option("--teacher", *teacher,
                   teacher_guided + ": teacher checkpoint (default baselines/teacher/seed0/policy.ckpt: every "
                                    "student seed learns from the one bundled teacher)");

@@ -42,21 +42,6 @@ nlohmann::json row_json(const TableRow& from, const std::string& name, const std
   return j;
 }
 
-std::string cell(const Estimate& e, int precision) {
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "%.*f [%.*f, %.*f]", precision, e.mean, precision, e.low, precision, e.high);
-  return buf;
-}
-
-Estimate estimate_of(const nlohmann::json& j) {
-  Estimate e;
-  e.mean = j.at("mean").get<double>();
-  e.low = j.at("low").get<double>();
-  e.high = j.at("high").get<double>();
-  e.n = j.value("n", 0);
-  return e;
-}
-
 std::filesystem::path with_suffix(const std::filesystem::path& prefix, const std::string& suffix) {
   return prefix.parent_path() / (prefix.filename().string() + suffix);
 }
@@ -102,33 +87,10 @@ nlohmann::json budget_rows(const BudgetConfig& config, const ControllerRegistry&
 
 BudgetResult run_budget(const BudgetConfig& config, const ControllerRegistry& registry) {
   const nlohmann::json rows = budget_rows(config, registry);
-  const std::filesystem::path runs_dir = with_suffix(config.out, "-runs");
-  std::filesystem::create_directories(runs_dir);
-  const std::filesystem::path rows_file = runs_dir / "budget_rows.json";
-  write_file_atomic(rows_file, rows.dump(2) + "\n");
-
-  TableConfig table;
-  table.rows_file = rows_file;
-  std::string selector;
-  for (const auto& r : rows["rows"]) selector += (selector.empty() ? "" : ",") + r["name"].get<std::string>();
-  table.rows = selector;
-  table.suites = {config.suite};
-  table.large_rows = "";
-  table.routes = config.routes;
-  table.jobs = config.jobs;
-  table.decision_time_limit_s = config.decision_time_limit_s;
-  table.out_dir = runs_dir;
-  table.name = "budget_table";
-  table.resume = config.resume;
-  table.overwrite = config.overwrite;
-  table.stop = config.stop;
-  const TableResult t = run_table(table, registry);
-
+  const TableResult t = run_generated_table(config, rows, {}, {config.suite}, with_suffix(config.out, "-runs"), "budget",
+                                            registry);
   BudgetResult result;
-  result.partial = t.partial;
-  result.episodes_done = t.episodes_done;
-  result.episodes_expected = t.episodes_expected;
-  result.failed_rows = t.failed_rows;
+  result.take(t);
   if (t.partial || t.secondary_rank) return result;
 
   // what each generated row is (by name: the table lists its rows in the rows file's order anyway)
@@ -158,9 +120,9 @@ BudgetResult run_budget(const BudgetConfig& config, const ControllerRegistry& re
     const auto& cells = jr.at("categories");
     if (!cells.contains(config.suite)) continue;  // a failed row: named below the table, not drawn
     const auto& c = cells.at(config.suite);
-    p.success = estimate_of(c.at("success_rate"));
-    p.completion = estimate_of(c.at("completion"));
-    p.time_per_decision_ms = estimate_of(c.at("time_per_decision_ms"));
+    p.success = estimate_from_json(c.at("success_rate"));
+    p.completion = estimate_from_json(c.at("completion"));
+    p.time_per_decision_ms = estimate_from_json(c.at("time_per_decision_ms"));
     p.episodes = c.value("episodes", 0);
     result.points.push_back(p);
   }
@@ -175,7 +137,7 @@ BudgetResult run_budget(const BudgetConfig& config, const ControllerRegistry& re
   for (const auto& p : result.points) {
     md += "| " + p.label + " | " + (p.planner ? fraction_text(p.log2_fraction) : std::string("-")) + " | " +
           (p.planner ? std::to_string(p.dense_budget) : std::string("-")) + " | " + std::to_string(p.episodes) + " | " +
-          cell(p.success, 2) + " | " + cell(p.completion, 2) + " | " + cell(p.time_per_decision_ms, 2) + " |\n";
+          estimate_text(p.success, 2) + " | " + estimate_text(p.completion, 2) + " | " + estimate_text(p.time_per_decision_ms, 2) + " |\n";
     char line[512];
     std::snprintf(line, sizeof line, "%s,%s,%s,%d,%lld,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", p.row.c_str(),
                   p.method.c_str(), p.planner ? "planner" : "student", p.planner ? p.log2_fraction : 0,

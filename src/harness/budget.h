@@ -12,12 +12,12 @@
 #include <nlohmann/json.hpp>
 
 #include "harness/metrics.h"
-#include "harness/stop_request.h"
+#include "harness/table.h"
 #include "offroad/registry.h"
 
 namespace offroad {
 
-struct BudgetConfig {
+struct BudgetConfig : GeneratedTableOptions {
   std::string suite = "hybrid-test";
   /// Rows of baselines/rows.json whose controller plans with a dense planner (`dense_budget`).
   std::vector<std::string> planners = {"mppi-d+pid", "cem-d+pid", "rlmppi-d+pid"};
@@ -26,15 +26,9 @@ struct BudgetConfig {
   /// Learned rows of baselines/rows.json, each evaluated with its checkpoint of `student_seed`.
   std::vector<std::string> students = {"tadpo", "dagger", "ppo"};
   uint64_t student_seed = 0;
-  int routes = -1;  ///< first N routes (-1: all)
-  int jobs = 1;
-  double decision_time_limit_s = 10.0;
   /// The files' prefix: <out>.md, <out>.csv, <out>.png; the evaluations go to <out>-runs/ (a table
   /// folder, harness/table.h).
   std::filesystem::path out = "out/budget";
-  bool resume = false;     ///< continue the evaluations in <out>-runs/ (finished episodes are kept)
-  bool overwrite = false;  ///< replace them
-  StopRequest* stop = nullptr;
 };
 
 /// One point of the figure: a planner at one budget, or a student.
@@ -49,13 +43,10 @@ struct BudgetPoint {
   int episodes = 0;
 };
 
-struct BudgetResult {
+struct BudgetResult : GeneratedTableProgress {
   std::vector<BudgetPoint> points;  ///< planners by method and budget, then the students
   std::string markdown;
   std::string files_written;
-  bool partial = false;  ///< stopped early: nothing but the evaluations was written
-  int episodes_done = 0, episodes_expected = 0;
-  int failed_rows = 0;
 };
 
 /// The generated rows (the format of baselines/rows.json): each planner row of `config` at each

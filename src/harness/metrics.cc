@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <tuple>
 
@@ -152,6 +153,22 @@ Metrics compute_metrics(const std::vector<EpisodeRecord>& records, const Bootstr
 
 nlohmann::json to_json(const Estimate& e) {
   return {{"mean", e.mean}, {"low", e.low}, {"high", e.high}, {"n", e.n}, {"routes", e.routes}};
+}
+
+Estimate estimate_from_json(const nlohmann::json& j) {
+  Estimate e;
+  e.mean = j.at("mean").get<double>();
+  e.low = j.at("low").get<double>();
+  e.high = j.at("high").get<double>();
+  e.n = j.value("n", 0);
+  e.routes = j.value("routes", 0);
+  return e;
+}
+
+std::string estimate_text(const Estimate& e, int precision) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "%.*f [%.*f, %.*f]", precision, e.mean, precision, e.low, precision, e.high);
+  return buf;
 }
 
 nlohmann::json to_json(const Metrics& m) {

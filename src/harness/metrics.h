@@ -91,6 +91,10 @@ Metrics compute_metrics(const RunRecords& runs, const BootstrapOptions& options 
 Estimate compute_metric(const MetricSpec& spec, const RunRecords& runs, const BootstrapOptions& options = {});
 
 nlohmann::json to_json(const Estimate& e);
+/// The inverse of to_json(Estimate) (what a table's JSON holds per cell and metric).
+Estimate estimate_from_json(const nlohmann::json& j);
+/// "0.85 [0.77, 0.91]": the mean and its interval at `precision` decimals.
+std::string estimate_text(const Estimate& e, int precision);
 nlohmann::json to_json(const Metrics& m);
 
 }  // namespace offroad

@@ -96,6 +96,33 @@ std::filesystem::path table_baselines(const TableConfig& config) {
   return config.baselines_dir.empty() ? data_path("baselines") : config.baselines_dir;
 }
 
+TableResult run_generated_table(const GeneratedTableOptions& options, const nlohmann::json& rows,
+                                const std::vector<std::string>& extra_rows, const std::vector<std::string>& suites,
+                                const std::filesystem::path& out_dir, const std::string& name,
+                                const ControllerRegistry& registry) {
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) throw InputError(out_dir.string() + ": cannot create the folder: " + ec.message());
+  TableConfig table;
+  table.rows_file = out_dir / (name + "_rows.json");
+  write_file_atomic(table.rows_file, rows.dump(2) + "\n");
+  std::string selector;
+  for (const auto& r : rows.at("rows")) selector += (selector.empty() ? "" : ",") + r.at("name").get<std::string>();
+  for (const auto& r : extra_rows) selector += (selector.empty() ? "" : ",") + r;
+  table.rows = selector;
+  table.suites = suites;
+  table.large_rows = "";
+  table.routes = options.routes;
+  table.jobs = options.jobs;
+  table.decision_time_limit_s = options.decision_time_limit_s;
+  table.out_dir = out_dir;
+  table.name = name + "_table";
+  table.resume = options.resume;
+  table.overwrite = options.overwrite;
+  table.stop = options.stop;
+  return run_table(table, registry);
+}
+
 TableResult run_table(const TableConfig& config, const ControllerRegistry& registry) {
   if (config.repeats < 1) throw InputError("--repeats must be >= 1");
   if (config.jobs < 1) throw InputError("--jobs must be >= 1");

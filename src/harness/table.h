@@ -72,6 +72,35 @@ struct TableResult {
   bool secondary_rank = false;  ///< an MPI rank other than 0: rank 0 wrote the files
 };
 
+/// What a study over generated rows (`offroad budget`, `offroad scaling`) takes for its table
+/// besides the rows: the routes, the parallelism, the decision limit, and resuming.
+struct GeneratedTableOptions {
+  int routes = -1;  ///< first N routes of each suite (-1: all)
+  int jobs = 1;
+  double decision_time_limit_s = 10.0;
+  bool resume = false;     ///< continue the evaluations in the study's runs folder (finished episodes are kept)
+  bool overwrite = false;  ///< replace them
+  StopRequest* stop = nullptr;
+};
+
+/// What such a study reports of its table's run.
+struct GeneratedTableProgress {
+  bool partial = false;  ///< stopped early: nothing but the evaluations was written
+  int episodes_done = 0, episodes_expected = 0;
+  int failed_rows = 0;
+  void take(const TableResult& t) {
+    partial = t.partial, episodes_done = t.episodes_done, episodes_expected = t.episodes_expected;
+    failed_rows = t.failed_rows;
+  }
+};
+
+/// Writes `rows` (the format of baselines/rows.json) to <out_dir>/<name>_rows.json and runs them,
+/// then the bundled rows `extra_rows`, each on every suite, as the table <name>_table in out_dir.
+TableResult run_generated_table(const GeneratedTableOptions& options, const nlohmann::json& rows,
+                                const std::vector<std::string>& extra_rows, const std::vector<std::string>& suites,
+                                const std::filesystem::path& out_dir, const std::string& name,
+                                const ControllerRegistry& registry);
+
 /// The rows a table of this config evaluates: baselines/rows.json plus config.rows_file, selected
 /// by config.rows (harness/table_rows.h). Throws InputError naming the file, field or row.
 std::vector<TableRow> table_rows(const TableConfig& config);

@@ -17,7 +17,8 @@ std::vector<TableRow> load_table_rows(const std::filesystem::path& file) {
   std::vector<TableRow> out;
   for (size_t i = 0; i < rows.size(); ++i) {
     const JsonField r = rows.at(i);
-    r.expect_only({"name", "label", "controller", "config", "sets", "paper", "method", "seeds", "checkpoint_key", "folder", "train"});
+    r.expect_only({"name", "label", "controller", "config", "sets", "paper", "method", "seeds", "checkpoint_key", "folder", "train",
+                    "checkpoints"});
     TableRow row;
     row.name = r["name"].string();
     row.label = r.string_or("label", row.name);
@@ -62,6 +63,27 @@ std::vector<TableRow> load_table_rows(const std::filesystem::path& file) {
     } else if (!row.method.empty()) {
       row.seeds = {0};
     }
+    if (auto c = r.find("checkpoints")) {
+      if (row.method.empty()) c->fail("checkpoints without a method: only a learned row has checkpoints per seed");
+      if (r.has("seeds")) c->fail("give the seeds either as \"seeds\" or as the keys of \"checkpoints\", not both");
+      if (!c->is_object() || c->raw().empty()) c->fail("expected an object {\"<seed>\": \"file\"} with at least one seed");
+      for (const auto& [key, value] : c->raw().items()) {
+        const JsonField entry = (*c)[key];
+        if (key.empty() || key.size() > 20 || key.find_first_not_of("0123456789") != std::string::npos)
+          entry.fail("the key \"" + key + "\" is no seed (a non-negative integer)");
+        uint64_t seed = 0;
+        try {
+          seed = std::stoull(key);
+        } catch (const std::exception&) {
+          entry.fail("the key \"" + key + "\" is no seed (a non-negative integer)");
+        }
+        const std::filesystem::path given = entry.string();
+        if (given.empty()) entry.fail("expected a checkpoint file");
+        row.checkpoints[seed] = given.is_absolute() ? given : file.parent_path() / given;
+      }
+      row.seeds.clear();
+      for (const auto& [seed, file] : row.checkpoints) row.seeds.push_back(seed);
+    }
     if (!row.method.empty() && row.config.contains(row.checkpoint_key))
       r["config"].fail("sets \"" + row.checkpoint_key + "\", which the table sets for the row's method \"" + row.method +
                        "\" (<baselines>/" + row.method + "/seed<S>/policy.ckpt)");
@@ -83,7 +105,10 @@ std::vector<TableRowRun> table_row_runs(const TableRow& row, const std::filesyst
   std::vector<TableRowRun> runs;
   for (const uint64_t seed : row.seeds) {
     TableRowRun run{"seed" + std::to_string(seed), row.config, seed};
-    run.config[row.checkpoint_key] = table_checkpoint(baselines, table_row_folder(row), seed).string();
+    const auto explicit_file = row.checkpoints.find(seed);
+    run.config[row.checkpoint_key] = explicit_file != row.checkpoints.end()
+                                         ? explicit_file->second.string()
+                                         : table_checkpoint(baselines, table_row_folder(row), seed).string();
     runs.push_back(std::move(run));
   }
   return runs;
@@ -136,6 +161,11 @@ nlohmann::json table_row_identity(const TableRow& row) {
     if (!row.student_sensor.empty()) j["student_sensor"] = row.student_sensor;
     if (!row.student_guidance.empty()) j["student_guidance"] = row.student_guidance;
     if (!row.teacher_base.empty()) j["teacher_base"] = row.teacher_base;
+    if (!row.checkpoints.empty()) {
+      nlohmann::json files = nlohmann::json::object();
+      for (const auto& [seed, file] : row.checkpoints) files[std::to_string(seed)] = file.generic_string();
+      j["checkpoints"] = files;
+    }
   }
   return j;
 }

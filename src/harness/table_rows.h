@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -29,6 +30,11 @@ struct TableRow {
   /// The folder under <baselines> that holds the seeds (default: the method's name); an ablation of
   /// a method gets its own, e.g. "tadpo-res".
   std::string folder;
+  /// With a method: explicit checkpoint files by seed (the rows file's "checkpoints": {"<seed>":
+  /// "file"}, a relative file taken from the rows file's folder), instead of
+  /// <baselines>/<folder>/seed<S>/policy.ckpt; the seeds are then its keys. What `offroad scaling`
+  /// generates to evaluate a run's kept checkpoints. Empty: the baselines folder's.
+  std::map<uint64_t, std::filesystem::path> checkpoints;
   /// `offroad train` options of the row's training (--retrain): {"student_base": "none|pid",
   /// "student_sensor": "depth|height_patch", "student_guidance": "sparse|dense", "teacher_base":
   /// "none|pid"}; empty: the profile's.

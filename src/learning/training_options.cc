@@ -1,5 +1,7 @@
 #include "learning/training_options.h"
 
+#include <algorithm>
+
 #include "core/run_folder.h"
 #include "learning/training_pipeline.h"
 #include "offroad/error.h"
@@ -270,8 +272,35 @@ void apply_student_base(const TrainOptions& options, TrainProfile& profile) {
 void prepare_run_folder(const TrainOptions& options, const std::filesystem::path& out) {
   if (!options.overwrite) refuse_to_replace_run(out, training_method(options.method).resumable);
   std::error_code ec;
+  // the run replaced keeps none of its checkpoints: the new run's would be mixed with them
+  if (options.overwrite) std::filesystem::remove_all(kept_checkpoint_folder(out), ec);
+  if (ec) throw InputError(kept_checkpoint_folder(out).string() + ": cannot remove the replaced run's kept checkpoints: " +
+                           ec.message());
   std::filesystem::create_directories(out, ec);
   if (ec) throw InputError(out.string() + ": cannot create the output folder: " + ec.message());
+}
+
+std::filesystem::path kept_checkpoint_folder(const std::filesystem::path& run_folder) {
+  return run_folder / "checkpoints";
+}
+
+std::vector<std::pair<long long, std::filesystem::path>> kept_checkpoints(const std::filesystem::path& run_folder) {
+  std::vector<std::pair<long long, std::filesystem::path>> out;
+  std::error_code ec;
+  const std::filesystem::path folder = kept_checkpoint_folder(run_folder);
+  if (!std::filesystem::is_directory(folder, ec)) return out;
+  for (const auto& entry : std::filesystem::directory_iterator(folder, ec)) {
+    const std::string name = entry.path().filename().string();
+    const std::string prefix = "policy-", suffix = ".ckpt";
+    if (name.size() <= prefix.size() + suffix.size() || name.compare(0, prefix.size(), prefix) != 0 ||
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0)
+      continue;
+    const std::string digits = name.substr(prefix.size(), name.size() - prefix.size() - suffix.size());
+    if (digits.empty() || digits.size() > 15 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    out.emplace_back(std::stoll(digits), entry.path());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 }  // namespace offroad::learning

@@ -103,7 +103,22 @@ struct TrainOptions {
   /// > 0: iterations between checkpoints (and resume states) instead of the profile's. 0: the
   /// profile's, or on resume the run's own.
   int checkpoint_every = 0;
+  /// > 0: keep a copy of the checkpoint, DIR/checkpoints/policy-<env steps>.ckpt, at the first
+  /// iteration whose env steps reach each multiple of this (so a run's curve can be re-evaluated
+  /// and its checkpoint chosen on the validation suite; docs/learning.md, "Kept checkpoints").
+  /// 0: none. -1: kDefaultKeepEvery for a new run, or on resume the run's own.
+  long long keep_every = -1;
 };
+
+/// The kept checkpoints' default interval in env steps: 0.25 M, so 0.25, 0.5, 1, 2 and 4 M are
+/// among them.
+constexpr long long kDefaultKeepEvery = 250'000;
+
+/// The folder of a run's kept checkpoints (TrainOptions::keep_every): DIR/checkpoints.
+std::filesystem::path kept_checkpoint_folder(const std::filesystem::path& run_folder);
+/// A run's kept checkpoints, DIR/checkpoints/policy-<N>.ckpt, by their env steps N ascending
+/// (files of other names are ignored; none if the folder does not exist).
+std::vector<std::pair<long long, std::filesystem::path>> kept_checkpoints(const std::filesystem::path& run_folder);
 
 /// Creates a training's output folder once its options are validated; throws InputError naming the
 /// run it holds unless `options.overwrite` (offering --resume for a method that resumes).

@@ -41,6 +41,7 @@ TrainingRun::TrainingRun(const TrainOptions& options, const TrainingMethod& meth
     : options_(options), method_(method), progress_(progress), start_(Clock::now()) {
   const std::string& name = method_.name;
   if (!options_.resume.empty()) adopt_resume_state();
+  else if (options_.keep_every < 0) options_.keep_every = kDefaultKeepEvery;
   if (!options_.teacher_base.empty() && method_.role != PolicyRole::teacher)
     throw InputError("train: --teacher-base applies to the teacher only, not " + name);
   profile_ = train_profile(options_.profile);
@@ -122,6 +123,8 @@ void TrainingRun::adopt_resume_state() {
   options_.student_guidance = run["student_guidance"].string();
   if (options_.teacher.empty()) options_.teacher = run["teacher"].string();
   if (options_.checkpoint_every <= 0) options_.checkpoint_every = static_cast<int>(run["checkpoint_every"].integer(1));
+  // a state written before runs kept checkpoints keeps none unless asked
+  if (options_.keep_every < 0) options_.keep_every = run.has("keep_every") ? run["keep_every"].integer(0) : 0;
 }
 
 void TrainingRun::check_resumed_run() const {
@@ -242,12 +245,18 @@ rl::IterationStats TrainingRun::loop(long long total, const std::function<rl::It
   }
   rl::TrainingLog log(out_ / "training.csv", kept);
   rl::IterationStats last = kept.empty() ? rl::IterationStats{} : kept.back();
+  const long long keep = std::max(0LL, options_.keep_every);
   for (long long i = static_cast<long long>(kept.size()); i < total; ++i) {
+    const long long before = last.env_steps;
     last = iterate();
     log.append(last);
     say(line(last, i));
-    if ((i + 1) % profile_.checkpoint_every == 0 || i + 1 == total) {
-      save();
+    // the first iteration at or past a multiple of keep_every also keeps a copy
+    const bool keep_now = keep > 0 && last.env_steps / keep > before / keep;
+    const bool checkpoint_now = (i + 1) % profile_.checkpoint_every == 0 || i + 1 == total;
+    if (keep_now || checkpoint_now) save();
+    if (keep_now) keep_checkpoint(last.env_steps);
+    if (checkpoint_now) {
       if (resumable) save_resume_state(log.history(), total, *resumable);
       rl::write_learning_curve(log.history(), title, out_ / "learning_curve.png", axis);
     }
@@ -276,6 +285,7 @@ nlohmann::json TrainingRun::run_values() const {
           {"teacher", teacher_file_.string()},
           {"teacher_hash", teacher_hash_},
           {"checkpoint_every", profile_.checkpoint_every},
+          {"keep_every", options_.keep_every},
           {"total_steps", total_steps_},
           {"profile", profile_at_start_}};
 }
@@ -300,6 +310,21 @@ void TrainingRun::save_resume_state(const std::vector<rl::IterationStats>& histo
   std::filesystem::create_directories(resume_state_file(out_).parent_path(), ec);
   if (ec) throw InputError(resume_state_file(out_).parent_path().string() + ": cannot create the folder: " + ec.message());
   state.save(resume_state_file(out_));
+}
+
+void TrainingRun::keep_checkpoint(long long env_steps) const {
+  namespace fs = std::filesystem;
+  const fs::path folder = kept_checkpoint_folder(out_);
+  const fs::path file = folder / ("policy-" + std::to_string(env_steps) + ".ckpt");
+  std::error_code ec;
+  fs::create_directories(folder, ec);
+  if (ec) throw InputError(folder.string() + ": cannot create the kept checkpoints' folder: " + ec.message());
+  // through a temporary file, so that a copy interrupted half-way is never taken for a checkpoint
+  const fs::path part = folder / ("policy-" + std::to_string(env_steps) + ".ckpt.tmp.part");
+  fs::copy_file(out_ / "policy.ckpt", part, fs::copy_options::overwrite_existing, ec);
+  if (!ec) fs::rename(part, file, ec);
+  if (ec) throw InputError(file.string() + ": cannot keep the checkpoint: " + ec.message());
+  say("kept " + file.string());
 }
 
 void TrainingRun::save_policy(const rl::Policy& policy, PolicyRole role, long long steps, nlohmann::json extra,
@@ -329,6 +354,10 @@ TrainResult TrainingRun::finish(TrainResult result) {
   segments_.back()["ended"] = nn::utc_timestamp();
   segments_.back()["env_steps_end"] = result.env_steps;
   record_["segments"] = segments_;
+  record_["keep_every"] = options_.keep_every;
+  nlohmann::json kept_steps = nlohmann::json::array();
+  for (const auto& [steps, file] : kept_checkpoints(out_)) kept_steps.push_back(steps);
+  record_["kept_checkpoints"] = kept_steps;
   write_file_atomic(out_ / "run.json", record_.dump(2) + "\n");
   say("wrote " + result.checkpoint.string() + ", training.csv, learning_curve.png, run.json");
   return result;

@@ -80,7 +80,9 @@ class TrainingRun {
   };
 
   /// `total` iterations of `iterate`, each appended to training.csv and reported with
-  /// `line(stats, i)`; after every profile().checkpoint_every-th iteration and the last, `save()`,
+  /// `line(stats, i)`; after the first iteration past each multiple of options().keep_every env
+  /// steps, `save()` and a kept copy of policy.ckpt (DIR/checkpoints/policy-<steps>.ckpt); after
+  /// every profile().checkpoint_every-th iteration and the last, `save()`,
   /// the resume state (with `resumable`: DIR/resume/state.ckpt, atomically) and the learning curve
   /// (`title`, plotted against `axis`). A resumed run first restores the learner, rewrites
   /// training.csv with the checkpointed iterations and continues from there. Returns the last
@@ -124,6 +126,8 @@ class TrainingRun {
   void apply_total_steps();
   /// The run's options and the profile as the resume state records them.
   nlohmann::json run_values() const;
+  /// Copies policy.ckpt to DIR/checkpoints/policy-<env_steps>.ckpt (TrainOptions::keep_every).
+  void keep_checkpoint(long long env_steps) const;
   /// Writes DIR/resume/state.ckpt: the run's values (with `total`, the iterations planned), the log
   /// so far and the learner's state.
   void save_resume_state(const std::vector<rl::IterationStats>& history, long long total, const Resumable& resumable);

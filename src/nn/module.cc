@@ -17,6 +17,12 @@ std::vector<ConstNamedParameter> Module::parameters() const {
   return out;
 }
 
+std::vector<Parameter*> Module::parameter_storage() {
+  std::vector<Parameter*> out;
+  visit_parameters("", [&](const std::string&, Parameter& p) { out.push_back(&p); });
+  return out;
+}
+
 void Module::zero_grad() {
   visit_parameters("", [](const std::string&, Parameter& p) { p.grad.setZero(); });
 }

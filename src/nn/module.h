@@ -58,6 +58,9 @@ class Module {
   /// builds of the same architecture; optimisers and checkpoints rely on that).
   std::vector<NamedParameter> parameters();
   std::vector<ConstNamedParameter> parameters() const;
+  /// The parameters alone, in parameters() order: what code that copies values or adds gradients
+  /// between two modules of one architecture (the update's shard replicas) lists once and keeps.
+  std::vector<Parameter*> parameter_storage();
   /// Sets every gradient to zero.
   void zero_grad();
   /// Total number of scalars in all parameters.

@@ -18,13 +18,8 @@ ShardedPass::ShardedPass(ActorCritic& policy, ThreadPool& pool, int shards)
   OFFROAD_CHECK(shards >= 1, "a sharded pass needs at least one shard");
   replicas_.reserve(static_cast<size_t>(shards - 1));
   for (int s = 1; s < shards; ++s) replicas_.push_back(policy);
-  const auto pointers = [](ActorCritic& network) {
-    std::vector<nn::Parameter*> out;
-    for (const nn::NamedParameter& p : network.parameters()) out.push_back(p.parameter);
-    return out;
-  };
-  policy_parameters_ = pointers(policy);
-  for (ActorCritic& replica : replicas_) replica_parameters_.push_back(pointers(replica));
+  policy_parameters_ = policy.parameter_storage();
+  for (ActorCritic& replica : replicas_) replica_parameters_.push_back(replica.parameter_storage());
   tapes_.resize(static_cast<size_t>(shards));
   shard_vectors_.resize(static_cast<size_t>(shards));
   shard_images_.resize(static_cast<size_t>(shards));

@@ -18,12 +18,6 @@ ObservationBatch observation_columns(const ObservationBatch& b, Eigen::Index beg
   return out;
 }
 
-std::vector<nn::Parameter*> parameter_pointers(nn::Module& module) {
-  std::vector<nn::Parameter*> out;
-  for (const nn::NamedParameter& p : module.parameters()) out.push_back(p.parameter);
-  return out;
-}
-
 }  // namespace
 
 ReplayBatch batch_columns(const ReplayBatch& batch, Eigen::Index begin, Eigen::Index count) {
@@ -41,19 +35,21 @@ SacShards::SacShards(SacAgent& agent, ThreadPool& pool, int shards) : agent_(age
   OFFROAD_CHECK(shards >= 1, "sac shards: at least one shard");
   replicas_.reserve(static_cast<size_t>(shards - 1));
   for (int s = 1; s < shards; ++s) replicas_.push_back(agent);
+  const auto module = [](SacAgent& a, Which which) -> nn::Module& {
+    return which == kActor ? static_cast<nn::Module&>(a.actor) : which == kCritic ? a.critic : a.target_critic;
+  };
+  for (const Which which : {kActor, kCritic, kTargetCritic}) {
+    Network& network = networks_[which];
+    network.agent = module(agent_, which).parameter_storage();
+    for (SacAgent& replica : replicas_) network.replicas.push_back(module(replica, which).parameter_storage());
+  }
 }
 
 void SacShards::prepare(int n) {
-  const auto copy = [](nn::Module& from, nn::Module& to) {
-    const std::vector<nn::Parameter*> a = parameter_pointers(from), b = parameter_pointers(to);
-    for (size_t i = 0; i < a.size(); ++i) b[i]->value = a[i]->value;
-  };
-  for (SacAgent& replica : replicas_) {
-    copy(agent_.actor, replica.actor);
-    copy(agent_.critic, replica.critic);
-    copy(agent_.target_critic, replica.target_critic);
-    replica.log_alpha.value = agent_.log_alpha.value;
-  }
+  for (const Network& network : networks_)
+    for (const std::vector<nn::Parameter*>& to : network.replicas)
+      for (size_t i = 0; i < to.size(); ++i) to[i]->value = network.agent[i]->value;
+  for (SacAgent& replica : replicas_) replica.log_alpha.value = agent_.log_alpha.value;
   ranges_.clear();
   for (int s = 0; s < shards_; ++s) {
     const Eigen::Index begin = Eigen::Index(n) * s / shards_, end = Eigen::Index(n) * (s + 1) / shards_;
@@ -61,19 +57,18 @@ void SacShards::prepare(int n) {
   }
 }
 
-template <typename Which, typename Run>
-void SacShards::on_shards(const Which& which, bool accumulate, const Run& run) {
+template <typename Run>
+void SacShards::on_shards(Which which, bool accumulate, const Run& run) {
+  const Network& network = networks_[which];
   if (accumulate)
-    for (SacAgent& replica : replicas_) which(replica).zero_grad();
+    for (const std::vector<nn::Parameter*>& parameters : network.replicas)
+      for (nn::Parameter* p : parameters) p->grad.setZero();
   pool_.parallel_for(static_cast<size_t>(shards_), [&](size_t s, int) {
     if (ranges_[s].second > 0) run(static_cast<int>(s), agent(static_cast<int>(s)));
   });
   if (!accumulate) return;
-  const std::vector<nn::Parameter*> to = parameter_pointers(which(agent_));
-  for (SacAgent& replica : replicas_) {
-    const std::vector<nn::Parameter*> from = parameter_pointers(which(replica));
-    for (size_t i = 0; i < to.size(); ++i) to[i]->grad += from[i]->grad;
-  }
+  for (const std::vector<nn::Parameter*>& from : network.replicas)
+    for (size_t i = 0; i < from.size(); ++i) network.agent[i]->grad += from[i]->grad;
 }
 
 double SacShards::critic_loss(const ReplayBatch& batch, const nn::Matrix& next_noise, double gamma, bool accumulate,
@@ -81,7 +76,7 @@ double SacShards::critic_loss(const ReplayBatch& batch, const nn::Matrix& next_n
   const int n = batch.size();
   prepare(n);
   std::vector<double> losses(static_cast<size_t>(shards_), 0.0), means(static_cast<size_t>(shards_), 0.0);
-  on_shards([](SacAgent& a) -> nn::Module& { return a.critic; }, accumulate, [&](int s, SacAgent& a) {
+  on_shards(kCritic, accumulate, [&](int s, SacAgent& a) {
     const auto [begin, count] = ranges_[static_cast<size_t>(s)];
     losses[static_cast<size_t>(s)] =
         critic_loss_part(a, batch_columns(batch, begin, count), next_noise.middleCols(begin, count), gamma, accumulate,
@@ -99,7 +94,7 @@ double SacShards::actor_loss(const ReplayBatch& batch, const nn::Matrix& noise, 
   prepare(n);
   std::vector<double> losses(static_cast<size_t>(shards_), 0.0);
   std::vector<nn::RowVector> parts(static_cast<size_t>(shards_));
-  on_shards([](SacAgent& a) -> nn::Module& { return a.actor; }, accumulate, [&](int s, SacAgent& a) {
+  on_shards(kActor, accumulate, [&](int s, SacAgent& a) {
     const auto [begin, count] = ranges_[static_cast<size_t>(s)];
     losses[static_cast<size_t>(s)] = actor_loss_part(a, batch_columns(batch, begin, count), noise.middleCols(begin, count),
                                                      accumulate, &parts[static_cast<size_t>(s)], n);

@@ -36,17 +36,24 @@ class SacShards {
 
  private:
   SacAgent& agent(int shard) { return shard == 0 ? agent_ : replicas_[static_cast<size_t>(shard - 1)]; }
+  /// One network's parameters in the agent and in each replica, listed once at construction.
+  struct Network {
+    std::vector<nn::Parameter*> agent;
+    std::vector<std::vector<nn::Parameter*>> replicas;
+  };
+  enum Which { kActor = 0, kCritic = 1, kTargetCritic = 2 };
   /// Copies the agent's values into every replica and sets ranges_ for n columns.
   void prepare(int n);
-  /// Zeroes the replicas' gradients of one network (`which` picks it from an agent) before, and
-  /// adds them into the agent's after, `run` on every shard.
-  template <typename Which, typename Run>
-  void on_shards(const Which& which, bool accumulate, const Run& run);
+  /// Zeroes the replicas' gradients of one network before, and adds them into the agent's after,
+  /// `run` on every shard.
+  template <typename Run>
+  void on_shards(Which which, bool accumulate, const Run& run);
 
   SacAgent& agent_;
   ThreadPool& pool_;
   int shards_;
   std::vector<SacAgent> replicas_;
+  Network networks_[3];  ///< indexed by Which
   std::vector<std::pair<Eigen::Index, Eigen::Index>> ranges_;  ///< (first column, count) per shard
 };
 

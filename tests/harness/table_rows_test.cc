@@ -102,6 +102,39 @@ TEST(TableRows, ALearnedRowRunsOncePerSeedWithItsCheckpoint) {
             (nlohmann::json{{"name", "plain"}, {"controller", "pid"}, {"config", {{"tracker_lookahead", 4}}}}));
 }
 
+// "checkpoints" names each seed's file (what `offroad scaling` generates): relative files are
+// taken from the rows file's folder, the seeds are the keys, and bad entries are named.
+TEST(TableRows, ALearnedRowMayNameEachSeedsCheckpoint) {
+  const fs::path dir = test::temp_dir("table_rows/explicit");
+  std::ofstream(dir / "rows.json") << R"({"rows": [
+      {"name": "at", "controller": "ppo", "method": "ppo",
+       "checkpoints": {"10": "../runs/s10/checkpoints/policy-500.ckpt", "2": "/abs/policy.ckpt"}}]})";
+  const auto rows = load_table_rows(dir / "rows.json");
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].seeds, (std::vector<uint64_t>{2, 10})) << "the seeds are the keys, in numeric order";
+  const auto runs = table_row_runs(rows[0], "/ignored");
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(runs[0].folder, "seed2");
+  EXPECT_EQ(runs[0].config["checkpoint"], "/abs/policy.ckpt");
+  EXPECT_EQ(runs[1].config["checkpoint"], (dir / "../runs/s10/checkpoints/policy-500.ckpt").string());
+  EXPECT_EQ(table_row_identity(rows[0])["checkpoints"]["10"], (dir / "../runs/s10/checkpoints/policy-500.ckpt").generic_string());
+
+  const auto load = [&](const std::string& text) {
+    std::ofstream(dir / "bad.json") << text;
+    return input_error_of([&] { load_table_rows(dir / "bad.json"); });
+  };
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "pid", "checkpoints": {"0": "x.ckpt"}}]})")
+                .find("checkpoints without a method"),
+            std::string::npos);
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "seeds": [0], "checkpoints": {"0": "x"}}]})")
+                .find("not both"),
+            std::string::npos);
+  const std::string key = load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "checkpoints": {"s1": "x"}}]})");
+  EXPECT_NE(key.find("\"s1\" is no seed"), std::string::npos) << key;
+  EXPECT_NE(load(R"({"rows": [{"name": "a", "controller": "ppo", "method": "ppo", "checkpoints": {}}]})").find("at least one"),
+            std::string::npos);
+}
+
 EpisodeRecord finished(const std::string& route, bool success, Outcome failure = Outcome::timeout) {
   EpisodeRecord r;
   r.route = route;

@@ -120,10 +120,12 @@ ResumeCase resume_case(const std::string& method) {
 }
 
 std::string options_of(const ResumeCase& c, const fs::path& out) {
+  // env-step methods also keep a checkpoint at the 3rd iteration's steps, between two checkpoints
   const std::string length =
       c.method == "bc" || c.method == "iql" || c.method == "dagger"
           ? ""
-          : " --total-steps " + std::to_string(c.iterations * c.per_iteration);
+          : " --total-steps " + std::to_string(c.iterations * c.per_iteration) + " --keep-every " +
+                std::to_string(3 * c.per_iteration);
   return "train " + c.method + " --profile quick --seed 5" + length + " --checkpoint-every " +
          std::to_string(c.checkpoint_every) + " --out " + out.string();
 }
@@ -165,6 +167,21 @@ TEST_P(ResumeEqualsUninterrupted, KilledAfterAnIterationThenResumed) {
   EXPECT_NE(r.output.find("at iteration " + std::to_string(c.resumed_at())), std::string::npos) << r.output;
 
   expect_same_policy(whole / "policy.ckpt", killed / "policy.ckpt", role_of(method));
+  // the kept checkpoints: the same files, the same policies (the one at the killed iteration
+  // written again by the resumed run)
+  const auto kept_whole = learning::kept_checkpoints(whole), kept_killed = learning::kept_checkpoints(killed);
+  ASSERT_EQ(kept_whole.size(), kept_killed.size());
+  for (size_t k = 0; k < kept_whole.size(); ++k) {
+    EXPECT_EQ(kept_whole[k].first, kept_killed[k].first);
+    expect_same_policy(kept_whole[k].second, kept_killed[k].second, role_of(method));
+    EXPECT_EQ(learning::load_driving_policy(kept_whole[k].second, role_of(method)).metadata.steps, kept_whole[k].first);
+  }
+  if (c.per_iteration > 0 && method != "dagger") {
+    ASSERT_EQ(kept_whole.size(), 1u) << "one multiple of 3 iterations' steps in 4 iterations";
+    EXPECT_EQ(kept_whole[0].first, 3 * c.per_iteration);
+  } else {
+    EXPECT_TRUE(kept_whole.empty()) << "no multiple of 250 000 env steps in a quick run";
+  }
   const auto a = csv_without_timing(whole / "training.csv"), b = csv_without_timing(killed / "training.csv");
   EXPECT_EQ(a.size(), c.iterations + 1u);
   EXPECT_EQ(a, b);
