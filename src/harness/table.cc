@@ -29,7 +29,7 @@ std::filesystem::path row_run_dir(const std::filesystem::path& table_dir, const 
   return run.folder.empty() ? table_dir / "runs" / row / suite : table_dir / "runs" / row / run.folder / suite;
 }
 
-// routes_<suite>.png for each suite (records[suite][row]) and learning_curves.png into out_dir;
+// routes_<suite>.png for each suite of at most 40 routes (records[suite][row]) and learning_curves.png into out_dir;
 // returns ", <file>" for each file written. curve_keys[row]: the baselines/ folder a learned row
 // evaluates (its controller for the others); a folder's learning curves take the colour of the row
 // named like it (tadpo, dagger-res), else of the first row that reads it (the teacher's folder is
@@ -57,6 +57,9 @@ std::string write_table_figures(const std::filesystem::path& out_dir, const std:
     attempt(file, [&] {
       Suite suite = load_suite(suites[k]);
       if (routes >= 0 && suite.routes.size() > static_cast<size_t>(routes)) suite.routes.resize(routes);
+      // a panel per route: past a few dozen the picture is unreadable (and tens of megabytes)
+      constexpr size_t kMostRouteMapPanels = 40;
+      if (suite.routes.size() > kMostRouteMapPanels) return false;
       write_route_maps(suite, labels, records[k], file);
       return true;
     });
